@@ -1,0 +1,1 @@
+# bench: targets are added by the part's owner

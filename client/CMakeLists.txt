@@ -1,0 +1,1 @@
+# client: targets are added by the part's owner

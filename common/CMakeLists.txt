@@ -1,0 +1,5 @@
+add_subdirectory(dem)
+add_subdirectory(analysis)
+add_subdirectory(scene)
+add_subdirectory(io)
+add_subdirectory(proto)

@@ -1,0 +1,1 @@
+# common/analysis: targets are added by the part's owner

@@ -1,0 +1,1 @@
+# common/dem: targets are added by the part's owner

@@ -1,0 +1,1 @@
+# common/io: targets are added by the part's owner

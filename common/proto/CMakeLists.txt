@@ -1,0 +1,1 @@
+# common/proto: targets are added by the part's owner

@@ -1,0 +1,1 @@
+# common/scene: targets are added by the part's owner

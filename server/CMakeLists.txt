@@ -1,0 +1,1 @@
+# server: targets are added by the part's owner

@@ -1,0 +1,1 @@
+# worker: targets are added by the part's owner
