@@ -1,1 +1,9 @@
-# common/analysis: targets are added by the part's owner
+# common/analysis: pure computation on results (standard library only: no I/O, no engine).
+add_library(powdem_analysis STATIC
+  src/fragments.cpp
+  src/strength.cpp
+  src/behaviour.cpp
+  src/weibull.cpp
+  src/rumpf.cpp)
+target_include_directories(powdem_analysis PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(powdem_analysis PUBLIC powdem_options PRIVATE powdem_warnings)
