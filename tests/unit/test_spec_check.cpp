@@ -1,0 +1,134 @@
+// Schema validation of job specs: every example is valid; bad input is refused with the
+// JSON pointer of the field and the rule broken.
+#include <filesystem>
+#include <gtest/gtest.h>
+#include "powdem/io/spec.hpp"
+
+namespace {
+
+using nlohmann::json;
+using powdem::io::check_job_spec;
+using powdem::io::SpecError;
+
+json base() { return {{"test", "crush"}, {"bond_state", "agglomerate"}, {"diameter", 1e-7}}; }
+
+// The message of the SpecError thrown by check_job_spec(spec), or "" if none.
+std::string refusal(const json& spec) {
+  try {
+    check_job_spec(spec);
+  } catch (const SpecError& e) {
+    return e.what();
+  }
+  return {};
+}
+
+TEST(SpecCheck, EveryExampleIsValid) {
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(POWDEM_SCHEMA_DIR "/examples")) {
+    if (entry.path().extension() != ".json") continue;
+    SCOPED_TRACE(entry.path().string());
+    const json spec = powdem::io::read_json_file(entry.path().string());
+    EXPECT_EQ(refusal(spec), "");
+    ++n;
+  }
+  EXPECT_GE(n, 4);
+}
+
+TEST(SpecCheck, MinimalSpecIsValid) { EXPECT_EQ(refusal(base()), ""); }
+
+TEST(SpecCheck, EmbeddedSchemaIsTheFile) {
+  const json file = powdem::io::read_json_file(POWDEM_SCHEMA_DIR "/job.schema.json");
+  EXPECT_EQ(json::parse(powdem::io::job_schema_text()), file);
+}
+
+TEST(SpecCheck, NegativeDiameterNamesPointerAndRule) {
+  json s = base();
+  s["diameter"] = -1e-7;
+  EXPECT_EQ(refusal(s), "/diameter: must be >= 1e-09 (minimum), got -1e-07");
+}
+
+TEST(SpecCheck, NegativeFriction) {
+  json s = base();
+  s["material"] = {{"mu", -0.1}};
+  EXPECT_EQ(refusal(s), "/material/mu: must be >= 0 (minimum), got -0.1");
+}
+
+TEST(SpecCheck, ZeroReplicas) {
+  json s = base();
+  s["replicas"] = 0;
+  EXPECT_EQ(refusal(s), "/replicas: must be >= 1 (minimum), got 0");
+}
+
+TEST(SpecCheck, AbsurdParticleCount) {
+  json s = base();
+  s["particles"] = 1000000000;
+  EXPECT_EQ(refusal(s), "/particles: must be <= 100000 (maximum), got 1000000000");
+}
+
+TEST(SpecCheck, UnknownFieldAtTopAndNested) {
+  json s = base();
+  s["diamter"] = 1e-7;
+  EXPECT_NE(refusal(s).find("/diamter: unknown field (additionalProperties false"), std::string::npos);
+  s = base();
+  s["numerics"] = {{"dt", 0.1}};
+  EXPECT_NE(refusal(s).find("/numerics/dt: unknown field"), std::string::npos);
+}
+
+TEST(SpecCheck, WrongTypes) {
+  json s = base();
+  s["particles"] = "500";
+  EXPECT_EQ(refusal(s), "/particles: must be of type integer, got string");
+  s = base();
+  s["particles"] = 500.5;
+  EXPECT_EQ(refusal(s), "/particles: must be of type integer, got number");
+  s = base();
+  s["material"] = {{"platen_adhesion", 1}};
+  EXPECT_EQ(refusal(s), "/material/platen_adhesion: must be of type boolean, got integer");
+  EXPECT_EQ(refusal(json::array()), "(root): must be of type object, got array");
+}
+
+TEST(SpecCheck, EnumsAndRequired) {
+  json s = base();
+  s["bond_state"] = "sintered";
+  EXPECT_EQ(refusal(s), R"(/bond_state: must be one of ["agglomerate","aggregate"], got "sintered")");
+  s = base();
+  s["test"] = "compact";
+  EXPECT_NE(refusal(s).find("/test: must be one of"), std::string::npos);
+  s = base();
+  s.erase("diameter");
+  EXPECT_EQ(refusal(s), "/diameter: required field is missing (required)");
+}
+
+TEST(SpecCheck, StrainLimitsAndCrossFieldRules) {
+  json s = base();
+  s["crush"] = {{"strain_max", 0.0}};
+  EXPECT_EQ(refusal(s), "/crush/strain_max: must be > 0 (exclusiveMinimum), got 0.0");
+  s["crush"] = {{"strain_max", 0.1}, {"snapshot_strains", {0.05, 0.2}}};
+  EXPECT_EQ(refusal(s), "/crush/snapshot_strains/1: must be <= /crush/strain_max (0.1), got 0.2");
+  s = base();
+  s["particles"] = 5000;
+  s["sample"] = {{"packing_particles", 1000}};
+  EXPECT_EQ(refusal(s), "/particles: must be <= /sample/packing_particles (1000), got 5000");
+  s["sample"]["sample_file"] = "/tmp/sample.xyzr";
+  EXPECT_EQ(refusal(s), "");
+}
+
+TEST(SpecCheck, MalformedJsonNamesOrigin) {
+  try {
+    powdem::io::parse_json_text("{\"test\": \"crush\",", "job.json");
+    FAIL() << "no error";
+  } catch (const SpecError& e) {
+    EXPECT_NE(std::string(e.what()).find("job.json: malformed JSON at byte"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(powdem::io::read_json_file("/nonexistent/spec.json"), SpecError);
+}
+
+TEST(SpecCheck, ResultSchema) {
+  const json good = {{"seed", 3}, {"strength", 1.5e6}, {"strain_at_strength", 0.02}, {"behaviour", "plateau"}};
+  EXPECT_EQ(powdem::io::check_result(good), "");
+  json bad = good;
+  bad.erase("strength");
+  EXPECT_EQ(powdem::io::check_result(bad), "/strength: required field is missing (required)");
+}
+
+}  // namespace

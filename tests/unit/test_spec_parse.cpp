@@ -1,0 +1,89 @@
+// Parsing job specs into scene::CrushSpec: defaults of MODEL.md filled, preset applied
+// before explicit numerics, and the normalised spec round-trips.
+#include <filesystem>
+#include <gtest/gtest.h>
+#include "powdem/io/spec.hpp"
+
+namespace {
+
+using nlohmann::json;
+namespace io = powdem::io;
+namespace scene = powdem::scene;
+
+json base() { return {{"test", "crush"}, {"bond_state", "aggregate"}, {"diameter", 5e-8}}; }
+
+TEST(SpecParse, DefaultsAreThoseOfModel) {
+  const scene::CrushSpec s = io::parse_crush_spec(base());
+  EXPECT_EQ(s.bond_state, scene::BondState::Aggregate);
+  EXPECT_DOUBLE_EQ(s.diameter, 5e-8);
+  EXPECT_EQ(s.particles, 500);
+  EXPECT_EQ(s.seed, 1u);
+  EXPECT_DOUBLE_EQ(s.material.E, 200e9);
+  EXPECT_DOUBLE_EQ(s.material.nu, 0.3);
+  EXPECT_DOUBLE_EQ(s.material.gamma, 1.0);
+  EXPECT_DOUBLE_EQ(s.material.mu, 0.5);
+  EXPECT_DOUBLE_EQ(s.material.sigma_b, 2e9);
+  EXPECT_DOUBLE_EQ(s.material.bond_radius, 0.3);
+  EXPECT_DOUBLE_EQ(s.strain_max, 0.2);
+  EXPECT_EQ(s.numerics.preset, "default");
+}
+
+TEST(SpecParse, ExplicitFieldsWin) {
+  json j = base();
+  j["bond_state"] = "agglomerate";
+  j["particles"] = 200;
+  j["seed"] = 42;
+  j["material"] = {{"mu", 0.0}, {"platen_friction", false}};
+  j["crush"] = {{"strain_max", 0.05}, {"snapshot_strains", {0.01, 0.02}}};
+  j["sample"] = {{"packing_particles", 5000}};
+  const scene::CrushSpec s = io::parse_crush_spec(j);
+  EXPECT_EQ(s.bond_state, scene::BondState::Agglomerate);
+  EXPECT_EQ(s.particles, 200);
+  EXPECT_EQ(s.seed, 42u);
+  EXPECT_DOUBLE_EQ(s.material.mu, 0.0);
+  EXPECT_FALSE(s.material.platen_friction);
+  EXPECT_DOUBLE_EQ(s.strain_max, 0.05);
+  EXPECT_EQ(s.snapshot_strains, (std::vector<double>{0.01, 0.02}));
+  EXPECT_EQ(s.sample.packing_particles, 5000);
+}
+
+TEST(SpecParse, PresetFirstThenExplicitNumerics) {
+  scene::Numerics fast;
+  scene::apply_preset(fast, "fast");
+  json j = base();
+  j["numerics"] = {{"preset", "fast"}};
+  scene::CrushSpec s = io::parse_crush_spec(j);
+  EXPECT_DOUBLE_EQ(s.numerics.loading_rate, fast.loading_rate);
+  EXPECT_DOUBLE_EQ(s.numerics.dt_safety, fast.dt_safety);
+  EXPECT_EQ(s.numerics.preset, "fast");
+  j["numerics"]["dt_safety"] = 0.123;
+  s = io::parse_crush_spec(j);
+  EXPECT_DOUBLE_EQ(s.numerics.dt_safety, 0.123);
+  EXPECT_DOUBLE_EQ(s.numerics.loading_rate, fast.loading_rate);
+}
+
+TEST(SpecParse, BadSpecThrowsSpecError) {
+  json j = base();
+  j["diameter"] = -1.0;
+  EXPECT_THROW(io::parse_crush_spec(j), io::SpecError);
+  EXPECT_THROW(io::validate_job_spec(j), io::SpecError);
+}
+
+TEST(SpecParse, NormalisedExamplesRoundTripAndStayValid) {
+  for (const auto& entry : std::filesystem::directory_iterator(POWDEM_SCHEMA_DIR "/examples")) {
+    if (entry.path().extension() != ".json") continue;
+    SCOPED_TRACE(entry.path().string());
+    const json spec = io::read_json_file(entry.path().string());
+    const json normal = io::validate_job_spec(spec);
+    EXPECT_NO_THROW(io::check_job_spec(normal));
+    EXPECT_EQ(normal["replicas"], spec.value("replicas", 1));
+    EXPECT_EQ(io::validate_job_spec(normal), normal);  // idempotent
+    EXPECT_EQ(io::crush_spec_to_json(io::parse_crush_spec(normal)), [&] {
+      json n = normal;
+      n.erase("replicas");
+      return n;
+    }());
+  }
+}
+
+}  // namespace
