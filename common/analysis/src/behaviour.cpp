@@ -29,20 +29,22 @@ BehaviourResult classify_behaviour(const BehaviourInput& in, const BehaviourOpti
   r.peak_stress = in.stress[ip];
   r.peak_strain = in.strain[ip];
 
-  const double window_end = r.peak_strain + opt.drop_strain_window;
+  const double window_end = r.peak_strain + opt.drop_strain_window * (1.0 + 1e-9);
   r.min_stress_after_peak = r.peak_stress;
   for (std::size_t i = ip + 1; i < n && in.strain[i] <= window_end; ++i) {
     r.min_stress_after_peak = std::min(r.min_stress_after_peak, in.stress[i]);
   }
-  r.window_complete = in.strain.back() >= window_end;
+  r.window_complete = in.strain.back() >= r.peak_strain + opt.drop_strain_window * (1.0 - 1e-9);
   if (r.peak_stress > 0.0) {
     r.retained_fraction = r.min_stress_after_peak / r.peak_stress;
     r.final_retained_fraction = in.stress.back() / r.peak_stress;
   }
 
+  // A relative slack of 1e-9 keeps grid points on the window edge inside despite rounding.
+  const double half = opt.break_peak_window * (1.0 + 1e-9);
   for (std::size_t i = 0; i < in.breaks.size(); ++i) {
     r.total_breaks += in.breaks[i];
-    if (std::abs(in.strain[i] - r.peak_strain) <= opt.break_peak_window) r.break_peak_fraction += in.breaks[i];
+    if (std::abs(in.strain[i] - r.peak_strain) <= half) r.break_peak_fraction += in.breaks[i];
   }
   r.break_peak_fraction = r.total_breaks > 0.0 ? r.break_peak_fraction / r.total_breaks : 0.0;
 

@@ -19,6 +19,23 @@ double median(std::vector<double> v) {
 }
 }  // namespace
 
+std::vector<double> running_median(const std::vector<double>& v, std::size_t half_width) {
+  const std::size_t n = v.size();
+  if (half_width == 0) return v;
+  std::vector<double> out(n);
+  std::vector<double> buf;
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t a = i > half_width ? i - half_width : 0;
+    const std::size_t b = std::min(n, i + half_width + 1);
+    // A truncated window at the ends is made symmetric so that a monotone ramp is kept.
+    const std::size_t h = std::min(i - a, b - 1 - i);
+    buf.assign(v.begin() + static_cast<std::ptrdiff_t>(i - h), v.begin() + static_cast<std::ptrdiff_t>(i + h + 1));
+    out[i] = median(std::move(buf));
+    buf.clear();
+  }
+  return out;
+}
+
 double noise_level(const std::vector<double>& stress, std::size_t end, std::size_t window) {
   end = std::min(end, stress.size());
   const std::size_t begin = std::max<std::size_t>(1, end > window ? end - window : 1);
@@ -57,25 +74,30 @@ StrengthResult analyse_strength(const std::vector<double>& strain, const std::ve
   std::vector<double> cum(n + 1, 0.0);
   for (std::size_t i = 0; i < n; ++i) cum[i + 1] = cum[i] + (breaks.empty() ? 0.0 : breaks[i]);
 
+  // Detection runs on a centred running median (isolated spikes removed, steps kept at
+  // their index); the strength is read on the raw curve.
+  const std::vector<double> sm = running_median(stress, opt.median_half_width);
   auto exceeds = [&](double run_max, std::size_t j, double noise) {
-    const double drop = run_max - stress[j];
+    const double drop = run_max - sm[j];
     return drop > opt.rel_threshold * std::abs(run_max) && drop > opt.noise_factor * noise;
   };
 
-  double run_max = stress[0];
-  std::size_t run_idx = 0;
+  double sm_max = sm[0];     // running max of the smoothed curve (detection)
+  double raw_max = stress[0];  // running max of the raw curve (the strength)
+  std::size_t raw_idx = 0;
   for (std::size_t i = 1; i < n; ++i) {
     const double s = noise_level(stress, i, opt.noise_window);
-    const bool eligible = strain[i] >= opt.min_strain && run_max >= opt.min_peak_fraction * r.max_stress &&
-                          run_max > 0.0;
-    if (eligible && exceeds(run_max, i, s) && i + opt.confirm_points < n) {
+    const bool eligible = strain[i] >= opt.min_strain && sm_max >= opt.min_peak_fraction * r.max_stress &&
+                          sm_max > 0.0;
+    if (eligible && exceeds(sm_max, i, s) && i + opt.confirm_points < n) {
       bool confirmed = true;
-      for (std::size_t k = 1; k <= opt.confirm_points && confirmed; ++k) confirmed = exceeds(run_max, i + k, s);
+      for (std::size_t k = 1; k <= opt.confirm_points && confirmed; ++k) confirmed = exceeds(sm_max, i + k, s);
       double in_window = 0.0;
       if (confirmed && !breaks.empty()) {
         // points whose strain lies within the window around strain[i]
-        const double lo = strain[i] - opt.burst_strain_window;
-        const double hi = strain[i] + opt.burst_strain_window;
+        const double half = opt.burst_strain_window * (1.0 + 1e-9);  // rounding slack on grid edges
+        const double lo = strain[i] - half;
+        const double hi = strain[i] + half;
         const std::size_t a = static_cast<std::size_t>(std::lower_bound(strain.begin(), strain.end(), lo) - strain.begin());
         const std::size_t b = static_cast<std::size_t>(std::upper_bound(strain.begin(), strain.end(), hi) - strain.begin());
         in_window = cum[b] - cum[a];
@@ -90,17 +112,18 @@ StrengthResult analyse_strength(const std::vector<double>& strain, const std::ve
         r.drop_index = i;
         r.drop_strain = strain[i];
         r.drop_stress = stress[i];
-        r.peak_index = run_idx;
+        r.peak_index = raw_idx;
         r.noise_level = s;
         r.breaks_in_window = in_window;
-        r.strength = run_max;
-        r.strength_strain = strain[run_idx];
+        r.strength = raw_max;
+        r.strength_strain = strain[raw_idx];
         return r;
       }
     }
-    if (stress[i] > run_max) {
-      run_max = stress[i];
-      run_idx = i;
+    sm_max = std::max(sm_max, sm[i]);
+    if (stress[i] > raw_max) {
+      raw_max = stress[i];
+      raw_idx = i;
     }
   }
   r.noise_level = noise_level(stress, n, opt.noise_window);
