@@ -1,1 +1,8 @@
-# common/dem: targets are added by the part's owner
+# The engine: standard library, Eigen and OpenMP only (no JSON, sockets, databases, files).
+add_library(powdem_dem STATIC
+  src/neighbour.cpp
+  src/forces.cpp
+  src/system.cpp)
+target_include_directories(powdem_dem PUBLIC include)
+target_link_libraries(powdem_dem PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX powdem_options
+                                 PRIVATE powdem_warnings)

@@ -1,0 +1,127 @@
+#pragma once
+// Contact laws of ../shared/MODEL.md as small value types, each with one pure function:
+// geometry and its own history in, an explicit result out (no shared scratch area).
+// Compression positive for normal forces; SI units; equation numbers are the paper's
+// (Balakrishnan et al., Acta Mater. 58 (2010) 802).
+#include <cmath>
+#include <cstdint>
+#include "powdem/dem/types.hpp"
+
+namespace powdem::dem {
+
+// Result of a normal law: total force N, its repulsive part N_rep (what the Coulomb limit
+// of Eq. 3 uses), the contact radius a (for Mindlin) and the incremental stiffness dN/dh.
+struct NormalResult {
+  double N = 0.0;
+  double N_rep = 0.0;
+  double a = 0.0;
+  double k = 0.0;
+};
+
+// Hertz + DMT, Eq. (1)-(2): a^2 = R* h, N_rep = (4/3) E* a^3 / R* = (4/3) E* sqrt(R*) h^1.5,
+// N_DMT = -2 pi w R*. E* is the contact modulus: E/(2(1-nu^2)) between two identical
+// spheres, E/(1-nu^2) against a rigid platen. Adhesion acts while h >= 0.
+template <bool Adhesion>
+struct HertzDMT {
+  double E_star;  // contact modulus, Pa
+  double w;       // work of adhesion 2 gamma, J/m^2
+
+  NormalResult operator()(double h, double R_star) const {
+    NormalResult out;
+    const double a = std::sqrt(R_star * h);
+    out.a = a;
+    out.N_rep = (4.0 / 3.0) * E_star * a * h;  // = (4/3) E* sqrt(R*) h^1.5
+    out.k = 2.0 * E_star * a;
+    out.N = out.N_rep;
+    if constexpr (Adhesion) out.N -= pull_off(R_star);
+    return out;
+  }
+  double pull_off(double R_star) const { return 2.0 * pi * w * R_star; }  // |N_DMT|
+  // Elastic (Hertz) energy stored at overlap h: integral of N_rep dh.
+  double energy(double h, double R_star) const {
+    return (8.0 / 15.0) * E_star * std::sqrt(R_star) * h * h * std::sqrt(h);
+  }
+};
+
+// Rotate a history vector lying in the old tangent plane into the plane normal to n,
+// keeping its length, then turn it with the pair's mean spin about n over dt. This keeps
+// the tangential spring objective: a rigidly rotating pair develops no spurious force.
+inline void rotate_history(Vec3& s, const Vec3& n, double spin_dt) {
+  const double len2 = s.squaredNorm();
+  if (len2 == 0.0) return;
+  s -= s.dot(n) * n;
+  const double l2 = s.squaredNorm();
+  if (l2 > 0.0) s *= std::sqrt(len2 / l2);
+  if (spin_dt != 0.0) {
+    const double l = std::sqrt(s.squaredNorm());
+    s += spin_dt * n.cross(s);
+    const double l_new = std::sqrt(s.squaredNorm());
+    if (l_new > 0.0) s *= l / l_new;
+  }
+}
+
+// Hertz-Mindlin tangential law in sticking, Eq. (3): incremental stiffness k_t = 8 G* a,
+// G* = E/(4(2-nu)(1+nu)) for two identical spheres (E/(2(2-nu)(1+nu)) against a rigid
+// platen). History: the elastic tangential force on the first body, already rotated into
+// the current tangent plane. Coulomb limit |T| <= mu N_rep on the repulsive part only, so
+// a contact at equilibrium (N = 0) still carries friction (the "shifted Coulomb cone").
+struct Mindlin {
+  double G_star;
+  double mu;
+  // v_t: tangential relative velocity of body 1's contact point w.r.t. body 2's.
+  // Returns true if the contact slides.
+  bool operator()(Vec3& T, const Vec3& v_t, double dt, double a, double N_rep) const {
+    T -= 8.0 * G_star * a * dt * v_t;
+    const double limit = mu * (N_rep > 0.0 ? N_rep : 0.0);
+    const double T2 = T.squaredNorm();
+    if (T2 > limit * limit) {
+      T *= (T2 > 0.0 ? limit / std::sqrt(T2) : 0.0);
+      return true;
+    }
+    return false;
+  }
+  double stiffness(double a) const { return 8.0 * G_star * a; }
+};
+
+enum class BondState : std::uint8_t { None = 0, Intact = 1, Broken = 2, Resumed = 3 };
+enum class BreakMode : std::uint8_t { None = 0, Tensile = 1, Shear = 2 };
+
+// Solid bridge of Jefferson et al. (2002), Eq. (4)-(6), radius a_b = 2 R* a*. The PDF lost
+// the exponents of Eq. (6); the moments carry a*^3, as dimensional analysis and the beam
+// stresses of Eq. (7) require.
+struct SolidBridge {
+  double E, nu, f_N, f_T, a_star, sigma_b;
+
+  double k_N(double R) const { return 2.0 * E * R / (1.0 - nu * nu) * f_N * a_star; }             // Eq. 4
+  double k_T(double R) const { return 4.0 * E * R / ((2.0 - nu) * (1.0 + nu)) * f_T * a_star; }   // Eq. 5
+  double k_twist(double R) const {                                                                  // Eq. 6, M_N
+    return 8.0 * E * R * R * R / ((2.0 - nu) * (1.0 + nu)) * f_T * a_star * a_star * a_star;
+  }
+  double k_bend(double R) const {                                                                   // Eq. 6, M_T
+    return 2.0 * E * R * R * R / (1.0 - nu * nu) * f_N * a_star * a_star * a_star;
+  }
+  double radius(double R) const { return 2.0 * R * a_star; }
+
+  // Beam-theory peak stresses at the bridge periphery, Eq. (7), tension positive:
+  //   sigma_N = -N_b / (4 pi a*^2 R*^2) + |M_T| / (2 pi a*^3 R*^3)
+  //   sigma_T = |T_b| / (4 pi a*^2 R*^2) + |M_N| / (4 pi a*^3 R*^3)
+  // Tensile mode is checked first (a bridge failing both ways is recorded as tensile).
+  BreakMode check(double N_b, double T_b, double M_N, double M_T, double R) const {
+    const double a2R2 = a_star * a_star * R * R;
+    const double a3R3 = a2R2 * a_star * R;
+    const double sigma_N = -N_b / (4.0 * pi * a2R2) + std::abs(M_T) / (2.0 * pi * a3R3);
+    if (sigma_N > sigma_b) return BreakMode::Tensile;
+    const double sigma_T = std::abs(T_b) / (4.0 * pi * a2R2) + std::abs(M_N) / (4.0 * pi * a3R3);
+    if (sigma_T > sigma_b) return BreakMode::Shear;
+    return BreakMode::None;
+  }
+};
+
+// Linear viscous contact damping, c = 2 beta sqrt(m* k): acts on relative velocities only,
+// so it conserves momentum, leaves rigid motions and static equilibria untouched and its
+// force vanishes with the loading rate (no bias of a quasi-static strength).
+inline double damping_coefficient(double beta, double m_star, double k) {
+  return 2.0 * beta * std::sqrt(m_star * k);
+}
+
+}  // namespace powdem::dem

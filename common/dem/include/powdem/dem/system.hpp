@@ -1,0 +1,124 @@
+#pragma once
+// The engine: particles, box, neighbour list, contact history, platens and the velocity
+// Verlet integrator. It reports through return values and observers; no I/O.
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <vector>
+#include "powdem/dem/contact_laws.hpp"
+#include "powdem/dem/domain.hpp"
+#include "powdem/dem/particles.hpp"
+
+namespace powdem::dem {
+
+// The physics a scene switches on. Each combination is a separate compiled kernel, so a
+// scene without bonds or friction carries no cost for them in its inner loop.
+struct Physics {
+  bool adhesion = true;   // DMT pull-off (Eq. 1)
+  bool friction = true;   // Hertz-Mindlin tangential spring with the Coulomb limit (Eq. 3)
+  bool bonds = false;     // solid bridges (Eq. 4-8)
+  bool rotation = true;   // integrate angular velocities
+};
+
+struct Material {
+  double E = 200e9, nu = 0.3;
+  double w = 2.0;              // work of adhesion 2 gamma, J/m^2
+  double mu = 0.5;
+  double sigma_b = 2e9, a_star = 0.3, f_N = 1.4, f_T = 1.1;
+  double damping = 0.0;        // contact damping ratio beta (0 = none)
+  bool platen_adhesion = true;
+  bool platen_friction = true;
+};
+
+// A rigid flat platen: the half-space behind `point` opposite to `normal` (normal points
+// into the sample). It moves at a prescribed velocity and reports the force it receives.
+struct Platen {
+  Vec3 point = Vec3::Zero();
+  Vec3 normal = Vec3::UnitZ();
+  Vec3 velocity = Vec3::Zero();
+  Vec3 force = Vec3::Zero();   // total force received from the particles (last step)
+  int contacts = 0;            // particles touching it (last step)
+};
+
+struct BreakEvent {
+  std::uint32_t a, b;          // particle ids, a < b
+  long long step;
+  BreakMode mode;
+  Vec3 position;               // bridge centre at break
+};
+
+struct Guards {
+  double max_overlap = 0.25;   // overlap / smaller radius beyond which the run stops
+  bool check_domain = true;    // open axes: a particle outside Domain [lo, hi] stops the run
+};
+
+struct Energies {
+  double kinetic = 0.0;        // translational + rotational
+  double elastic = 0.0;        // Hertz + bridge + tangential springs
+};
+
+struct PairView {              // a pair in contact or bonded, for observers
+  std::uint32_t a, b;
+  BondState state;
+  bool touching;               // in contact now (intact bonds always count)
+};
+
+class System {
+ public:
+  System(Particles particles, Domain domain, Material material, Physics physics, double skin,
+         Guards guards = {});
+  ~System();
+  System(System&&) noexcept;
+  System& operator=(System&&) noexcept;
+
+  // t_c = sqrt(m_min / k_max): the contact time of the stiffest contact the physics allows
+  // (Hertz at overlap h_ref_over_R * R, bridges, platens, tangential and rotational
+  // coupling). The time step is a safety factor times this, never a magic constant.
+  double contact_time(double h_ref_over_R = 0.05) const;
+  void set_time_step(double dt);
+  double time_step() const;
+
+  int add_platen(const Platen& p);
+  std::vector<Platen>& platens();
+  const std::vector<Platen>& platens() const;
+
+  // A stress-free intact bridge on every pair whose gap is below gap_tol (m). Returns the
+  // number of bonds formed.
+  std::size_t bond_touching_pairs(double gap_tol);
+
+  // Forces and torques at the current state without advancing positions; incremental
+  // histories (tangential springs, bridge rotations) advance by the current relative
+  // velocities times the time step, so prescribed kinematics can drive the contacts.
+  void evaluate();
+  void step();
+  void run(long long steps);
+
+  Particles& particles();
+  const Particles& particles() const;
+  Domain& domain();
+  const Domain& domain() const;
+  const Physics& physics() const;
+  const Material& material() const;
+  void set_material(const Material& m);   // e.g. switch friction on after packing
+  Guards& guards();
+
+  // Periodic cells: change the lengths, mapping positions affinely about the lower corner
+  // (imposed homogeneous strain).
+  void set_box(const Vec3& lo, const Vec3& hi);
+
+  long long step_count() const;
+  double time() const;
+  Energies energies() const;
+  std::vector<int> coordination() const;          // contacts (touching or bonded) per particle
+  std::vector<PairView> interacting_pairs() const;
+  const std::vector<BreakEvent>& break_log() const;
+  std::size_t pair_count() const;                 // pairs in the Verlet list
+  long long rebuild_count() const;
+  double max_overlap_ratio() const;               // largest overlap / smaller radius (last step)
+
+  struct Impl;
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace powdem::dem

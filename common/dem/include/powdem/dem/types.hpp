@@ -1,0 +1,24 @@
+#pragma once
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <Eigen/Core>
+#include <Eigen/Geometry>  // cross products
+
+namespace powdem::dem {
+
+using Vec3 = Eigen::Vector3d;
+inline constexpr double pi = 3.14159265358979323846;
+
+// A run that cannot go on: NaN/inf, a particle leaving the domain, an overlap beyond the
+// guard. what() names the step, the particles and the quantity.
+struct NumericalError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// Stable pair key (lower id, higher id): contact history survives neighbour-list rebuilds.
+inline std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {
+  return a < b ? (std::uint64_t(a) << 32) | b : (std::uint64_t(b) << 32) | a;
+}
+
+}  // namespace powdem::dem

@@ -1,0 +1,287 @@
+// Force pass: one compiled kernel per physics combination (Physics flags become template
+// parameters, so a disabled law is not in the loop at all), each pair written to its own
+// slot; per-particle sums happen later in pair order (deterministic whatever the threads).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <omp.h>
+#include "impl.hpp"
+
+namespace powdem::dem {
+
+namespace {
+struct Worst {
+  double ratio = 0.0;
+  std::size_t pair = std::numeric_limits<std::size_t>::max();
+};
+struct PendingBreak {
+  std::size_t pair;
+  BreakMode mode;
+};
+}  // namespace
+
+template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
+void System::Impl::pair_forces() {
+  const double E = mat.E, nu = mat.nu;
+  const HertzDMT<Adh> normal{E / (2.0 * (1.0 - nu * nu)), mat.w};
+  const Mindlin mindlin{E / (4.0 * (2.0 - nu) * (1.0 + nu)), mat.mu};
+  const SolidBridge bridge{E, nu, mat.f_N, mat.f_T, mat.a_star, mat.sigma_b};
+  const double beta = mat.damping;
+  const double h_dt = hist_dt;
+  const std::size_t np = pi.size();
+  const int nth = omp_get_max_threads();
+  std::vector<Worst> worst(nth);
+  std::vector<std::vector<PendingBreak>> pending(Bond ? nth : 0);
+
+  const Vec3* __restrict X = p.x.data();
+  const Vec3* __restrict V = p.v.data();
+  const Vec3* __restrict W = p.w.data();
+  const double* __restrict Rad = p.r.data();
+  const double* __restrict M = p.m.data();
+
+#pragma omp parallel num_threads(nth)
+  {
+    const int tid = omp_get_thread_num();
+    Worst my;
+#pragma omp for schedule(static)
+    for (std::size_t k = 0; k < np; ++k) {
+      const std::uint32_t i = pi[k], j = pj[k];
+      const Vec3 dx = Per ? dom.separation(X[i], X[j]) : Vec3(X[j] - X[i]);
+      const double d2 = dx.squaredNorm();
+      const double ri = Rad[i], rj = Rad[j], rsum = ri + rj;
+      BondState state = BondState::None;
+      if constexpr (Bond) state = bstate[k];
+      if (state == BondState::None && d2 >= rsum * rsum) {
+        if constexpr (Fric) tang[k].setZero();
+        pf[k].setZero();
+        if constexpr (Rot) { pti[k].setZero(); ptj[k].setZero(); }
+        touch[k] = 0;
+        continue;
+      }
+      const double d = std::sqrt(d2);
+      const Vec3 n = dx / d;                      // from i to j
+      const double h = rsum - d;                  // overlap
+      const double R = ri * rj / rsum;            // R*
+      const double m_star = M[i] * M[j] / (M[i] + M[j]);
+      const double arm_i = ri - 0.5 * h, arm_j = rj - 0.5 * h;
+      if (h > 0.0) {
+        const double ov = h / std::min(ri, rj);
+        if (ov > my.ratio) { my.ratio = ov; my.pair = k; }
+      }
+      // Relative velocity of i's contact point with respect to j's.
+      Vec3 vrel = V[i] - V[j];
+      if constexpr (Rot) vrel += (arm_i * W[i] + arm_j * W[j]).cross(n);
+      const double vn = vrel.dot(n);              // > 0: approaching
+      const Vec3 vt = vrel - vn * n;
+      double spin_dt = 0.0;
+      Vec3 wrel = Vec3::Zero();
+      if constexpr (Rot) {
+        spin_dt = 0.5 * (W[i] + W[j]).dot(n) * h_dt;
+        wrel = W[i] - W[j];
+      }
+
+      double N = 0.0;       // normal force, compression positive
+      Vec3 T = Vec3::Zero(); // tangential force on i
+      Vec3 Mi = Vec3::Zero(); // contact moment on i (on j: -Mi)
+
+      if (state == BondState::None) {
+        // Adhesive (or purely repulsive) Hertz contact, Eq. 1-3.
+        const NormalResult nr = normal(h, R);
+        N = nr.N;
+        if (beta > 0.0) N += damping_coefficient(beta, m_star, nr.k) * vn;
+        if constexpr (Fric) {
+          Vec3& Tk = tang[k];
+          rotate_history(Tk, n, spin_dt);
+          mindlin(Tk, vt, h_dt, nr.a, nr.N_rep);
+          T = Tk;
+          if (beta > 0.0) T -= damping_coefficient(beta, m_star, mindlin.stiffness(nr.a)) * vt;
+        }
+      } else if constexpr (Bond) {
+        if (state == BondState::Intact) {
+          // Solid bridge, Eq. 4-6; forces from displacements accumulated since formation.
+          const double kN = bridge.k_N(R), kT = bridge.k_T(R);
+          const double uN = dref[k] - d;          // compression positive
+          N = kN * uN;
+          Vec3& uT = tang[k];
+          rotate_history(uT, n, spin_dt);
+          uT += vt * h_dt;
+          T = -kT * uT;
+          double MN = 0.0;
+          Vec3 MT = Vec3::Zero();
+          if constexpr (Rot) {
+            const double wn = wrel.dot(n);
+            thetaN[k] += wn * h_dt;
+            Vec3& thT = thetaT[k];
+            rotate_history(thT, n, spin_dt);
+            thT += (wrel - wn * n) * h_dt;
+            MN = -bridge.k_twist(R) * thetaN[k];
+            MT = -bridge.k_bend(R) * thT;
+            Mi = MN * n + MT;
+          }
+          const BreakMode mode = bridge.check(N, std::sqrt(T.squaredNorm()), MN, std::sqrt(MT.squaredNorm()), R);
+          if (mode != BreakMode::None) {
+            pending[tid].push_back({k, mode});
+            N = 0.0; T.setZero(); Mi.setZero();
+          } else if (beta > 0.0) {
+            N += damping_coefficient(beta, m_star, kN) * vn;
+            T -= damping_coefficient(beta, m_star, kT) * vt;
+          }
+        } else {
+          // Broken bridge, Eq. 8: contact only back at the break distance; bonded normal
+          // stiffness plus adhesion in compression, Mindlin on the fracture surface
+          // (contact radius a_b), bending moment but no twisting moment.
+          if (d > dref[k]) {
+            if (state == BondState::Resumed) {
+              bstate[k] = BondState::Broken;
+              tang[k].setZero();
+              thetaT[k].setZero();
+            }
+            pf[k].setZero();
+            if constexpr (Rot) { pti[k].setZero(); ptj[k].setZero(); }
+            touch[k] = 0;
+            continue;
+          }
+          bstate[k] = BondState::Resumed;
+          const double kN = bridge.k_N(R);
+          const double N_rep = kN * (dref[k] - d);
+          N = N_rep;
+          if constexpr (Adh) N -= normal.pull_off(R);
+          if (beta > 0.0) N += damping_coefficient(beta, m_star, kN) * vn;
+          if constexpr (Fric) {
+            const double ab = bridge.radius(R);
+            Vec3& Tk = tang[k];
+            rotate_history(Tk, n, spin_dt);
+            mindlin(Tk, vt, h_dt, ab, N_rep);
+            T = Tk;
+            if (beta > 0.0) T -= damping_coefficient(beta, m_star, mindlin.stiffness(ab)) * vt;
+          }
+          if constexpr (Rot) {
+            Vec3& thT = thetaT[k];
+            rotate_history(thT, n, spin_dt);
+            thT += (wrel - wrel.dot(n) * n) * h_dt;
+            Mi = -bridge.k_bend(R) * thT;
+          }
+        }
+      }
+      touch[k] = 1;
+      const Vec3 Fi = -N * n + T;
+      pf[k] = Fi;
+      if constexpr (Rot) {
+        const Vec3 nxT = n.cross(T);
+        pti[k] = arm_i * nxT + Mi;
+        ptj[k] = arm_j * nxT - Mi;
+      }
+    }
+    worst[tid] = my;
+  }
+
+  Worst w;
+  for (const auto& x : worst)
+    if (x.ratio > w.ratio || (x.ratio == w.ratio && x.pair < w.pair)) w = x;
+  max_ov = w.ratio;
+  if (w.ratio > guards.max_overlap) {
+    std::ostringstream os;
+    os << "step " << nstep << ": overlap " << w.ratio << " of the smaller radius between particles "
+       << pi[w.pair] << " and " << pj[w.pair] << " exceeds the guard " << guards.max_overlap
+       << " (time step too large or loading too fast)";
+    throw NumericalError(os.str());
+  }
+  if constexpr (Bond) {
+    for (const auto& list : pending)  // threads own ascending chunks: events in pair order
+      for (const auto& b : list) {
+        const std::size_t k = b.pair;
+        const std::uint32_t i = pi[k], j = pj[k];
+        const Vec3 dx = Per ? dom.separation(p.x[i], p.x[j]) : Vec3(p.x[j] - p.x[i]);
+        const double d = std::sqrt(dx.squaredNorm());
+        breaks.push_back({i, j, nstep, b.mode, p.x[i] + dx * (p.r[i] / (p.r[i] + p.r[j]))});
+        bstate[k] = BondState::Broken;
+        dref[k] = d;
+        tang[k].setZero();
+        thetaT[k].setZero();
+        thetaN[k] = 0.0;
+      }
+  }
+}
+
+void System::Impl::platen_forces() {
+  const std::size_t N = p.size();
+  const double E = mat.E, nu = mat.nu;
+  // Rigid platen: the contact modulus is that of one deformable body, R* = R.
+  const HertzDMT<true> normal{E / (1.0 - nu * nu), mat.platen_adhesion ? mat.w : 0.0};
+  const Mindlin mindlin{E / (2.0 * (2.0 - nu) * (1.0 + nu)), mat.mu};
+  const bool fric = phys.friction && mat.platen_friction;
+  const bool rot = phys.rotation;
+  const double beta = mat.damping;
+  for (std::size_t q = 0; q < platens.size(); ++q) {
+    Platen& pl = platens[q];
+    auto& hist = plat_tang[q];
+    auto& F = plat_f[q];
+    auto& Tq = plat_t[q];
+    auto& on = plat_touch[q];
+    double worst = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : worst)
+    for (std::size_t i = 0; i < N; ++i) {
+      const double s = (p.x[i] - pl.point).dot(pl.normal);
+      const double h = p.r[i] - s;
+      if (h < 0.0) {
+        if (on[i]) { hist[i].setZero(); F[i].setZero(); Tq[i].setZero(); on[i] = 0; }
+        continue;
+      }
+      on[i] = 1;
+      worst = std::max(worst, h / p.r[i]);
+      const Vec3 n = -pl.normal;  // from the particle towards the platen
+      const double arm = p.r[i] - h;
+      Vec3 vrel = p.v[i] - pl.velocity;
+      if (rot) vrel += arm * p.w[i].cross(n);
+      const double vn = vrel.dot(n);
+      const Vec3 vt = vrel - vn * n;
+      const NormalResult nr = normal(h, p.r[i]);
+      double Nf = nr.N;
+      if (beta > 0.0) Nf += damping_coefficient(beta, p.m[i], nr.k) * vn;
+      Vec3 T = Vec3::Zero();
+      if (fric) {
+        rotate_history(hist[i], n, rot ? p.w[i].dot(n) * hist_dt : 0.0);
+        mindlin(hist[i], vt, hist_dt, nr.a, nr.N_rep);
+        T = hist[i];
+        if (beta > 0.0) T -= damping_coefficient(beta, p.m[i], mindlin.stiffness(nr.a)) * vt;
+      }
+      F[i] = -Nf * n + T;
+      Tq[i] = rot ? Vec3(arm * n.cross(T)) : Vec3::Zero();
+    }
+    if (worst > guards.max_overlap) {
+      std::ostringstream os;
+      os << "step " << nstep << ": overlap " << worst << " of the radius between a particle and platen "
+         << q << " exceeds the guard " << guards.max_overlap;
+      throw NumericalError(os.str());
+    }
+    Vec3 total = Vec3::Zero();
+    int cnt = 0;
+    for (std::size_t i = 0; i < N; ++i)  // fixed order: deterministic sum
+      if (on[i]) { total -= F[i]; ++cnt; }
+    pl.force = total;
+    pl.contacts = cnt;
+  }
+}
+
+namespace {
+template <int Bits>
+void dispatch(System::Impl& s, int bits) {
+  if constexpr (Bits >= 0) {
+    if (bits == Bits) {
+      s.pair_forces<bool(Bits & 1), bool(Bits & 2), bool(Bits & 4), bool(Bits & 8), bool(Bits & 16)>();
+      return;
+    }
+    dispatch<Bits - 1>(s, bits);
+  }
+}
+}  // namespace
+
+void System::Impl::forces() {
+  const int bits = int(phys.adhesion) | int(phys.friction) << 1 | int(phys.bonds) << 2 |
+                   int(phys.rotation) << 3 | int(dom.any_periodic()) << 4;
+  dispatch<31>(*this, bits);
+  if (!platens.empty()) platen_forces();
+}
+
+}  // namespace powdem::dem

@@ -1,0 +1,186 @@
+// Cell list + Verlet list with a skin. The list is rebuilt only when some particle moved
+// more than half the skin since the last build (checked by the integrator). The pair order
+// is canonical (i ascending, then j ascending) whatever the thread count, and contact
+// history is carried over by pair key; bonded pairs (intact, broken or resumed) are never
+// dropped from the list, so a bridge's history lives as long as the System.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <omp.h>
+#include "impl.hpp"
+
+namespace powdem::dem {
+
+namespace {
+struct Grid {
+  Vec3 lo;
+  std::array<int, 3> n{1, 1, 1};
+  Vec3 size;  // cell edge per axis
+  int index(const Vec3& x, const std::array<bool, 3>& per) const {
+    std::array<int, 3> c{};
+    for (int k = 0; k < 3; ++k) {
+      int ck = int(std::floor((x[k] - lo[k]) / size[k]));
+      if (per[k]) ck = ((ck % n[k]) + n[k]) % n[k];
+      c[k] = std::clamp(ck, 0, n[k] - 1);
+    }
+    return (c[2] * n[1] + c[1]) * n[0] + c[0];
+  }
+};
+}  // namespace
+
+void System::Impl::resize_history(std::size_t n) {
+  tang.assign(n, Vec3::Zero());
+  if (phys.bonds) {
+    bstate.assign(n, BondState::None);
+    dref.assign(n, 0.0);
+    thetaT.assign(n, Vec3::Zero());
+    thetaN.assign(n, 0.0);
+  }
+}
+
+void System::Impl::build() {
+  const std::size_t N = p.size();
+  for (auto& x : p.x) dom.wrap(x);
+
+  double r_max = 0.0;
+  for (double r : p.r) r_max = std::max(r_max, r);
+  const double cut = 2.0 * r_max + skin;
+
+  Grid g;
+  Vec3 lo = dom.lo, hi = dom.hi;
+  for (int k = 0; k < 3; ++k) {
+    if (!dom.periodic[k]) {
+      lo[k] = hi[k] = N ? p.x[0][k] : 0.0;
+      for (const auto& x : p.x) { lo[k] = std::min(lo[k], x[k]); hi[k] = std::max(hi[k], x[k]); }
+      hi[k] += 1e-9 * cut;
+    } else if (hi[k] - lo[k] < 2.0 * cut) {
+      throw NumericalError("periodic cell too small: length " + std::to_string(hi[k] - lo[k]) +
+                           " m along axis " + std::to_string(k) + " is below twice the cutoff " +
+                           std::to_string(cut) + " m");
+    }
+    const double L = hi[k] - lo[k];
+    g.n[k] = std::max(1, std::min(int(L / cut), 1 << 10));
+    g.size[k] = L > 0 ? L / g.n[k] : cut;
+  }
+  g.lo = lo;
+  const int ncell = g.n[0] * g.n[1] * g.n[2];
+
+  // Counting sort of particles by cell (stable: ascending index inside a cell).
+  std::vector<int> cell_of(N);
+  std::vector<int> start(ncell + 1, 0);
+  for (std::size_t i = 0; i < N; ++i) { cell_of[i] = g.index(p.x[i], dom.periodic); ++start[cell_of[i] + 1]; }
+  for (int c = 0; c < ncell; ++c) start[c + 1] += start[c];
+  std::vector<std::uint32_t> sorted(N);
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < N; ++i) sorted[fill[cell_of[i]]++] = std::uint32_t(i);
+  }
+
+  // Neighbour cells of each cell, without duplicates (small periodic grids).
+  auto neighbours = [&](int c, std::array<int, 27>& out) {
+    const int cx = c % g.n[0], cy = (c / g.n[0]) % g.n[1], cz = c / (g.n[0] * g.n[1]);
+    int cnt = 0;
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          std::array<int, 3> q{cx + dx, cy + dy, cz + dz};
+          bool ok = true;
+          for (int k = 0; k < 3; ++k) {
+            if (q[k] < 0 || q[k] >= g.n[k]) {
+              if (dom.periodic[k]) q[k] = (q[k] + g.n[k]) % g.n[k];
+              else ok = false;
+            }
+          }
+          if (!ok) continue;
+          const int id = (q[2] * g.n[1] + q[1]) * g.n[0] + q[0];
+          if (std::find(out.begin(), out.begin() + cnt, id) == out.begin() + cnt) out[cnt++] = id;
+        }
+    return cnt;
+  };
+
+  // Candidate pairs, built in contiguous index chunks per thread and joined in order.
+  const int nth = omp_get_max_threads();
+  std::vector<std::vector<std::uint64_t>> local(nth);
+  const bool per = dom.any_periodic();
+#pragma omp parallel num_threads(nth)
+  {
+    const int tid = omp_get_thread_num(), nt = omp_get_num_threads();
+    const std::size_t b = N * tid / nt, e = N * (tid + 1) / nt;
+    auto& out = local[tid];
+    std::vector<std::uint32_t> js;
+    std::array<int, 27> nb{};
+    for (std::size_t i = b; i < e; ++i) {
+      js.clear();
+      const int cnt = neighbours(cell_of[i], nb);
+      for (int q = 0; q < cnt; ++q) {
+        for (int s = start[nb[q]]; s < start[nb[q] + 1]; ++s) {
+          const std::uint32_t j = sorted[s];
+          if (j <= i) continue;
+          const Vec3 d = per ? dom.separation(p.x[i], p.x[j]) : Vec3(p.x[j] - p.x[i]);
+          const double rc = p.r[i] + p.r[j] + skin;
+          if (d.squaredNorm() < rc * rc) js.push_back(j);
+        }
+      }
+      std::sort(js.begin(), js.end());
+      for (auto j : js) out.push_back((std::uint64_t(i) << 32) | j);
+    }
+  }
+
+  // Merge with the old list: carry history by key, keep every bonded pair.
+  std::vector<std::uint32_t> ni, nj;
+  std::vector<Vec3> ntang;
+  std::vector<BondState> nstate;
+  std::vector<double> ndref, nthetaN;
+  std::vector<Vec3> nthetaT;
+  std::size_t total = 0;
+  for (auto& l : local) total += l.size();
+  ni.reserve(total); nj.reserve(total); ntang.reserve(total);
+  const bool bonds = phys.bonds;
+  auto push_old = [&](std::size_t k) {
+    ni.push_back(pi[k]); nj.push_back(pj[k]); ntang.push_back(tang[k]);
+    if (bonds) { nstate.push_back(bstate[k]); ndref.push_back(dref[k]); nthetaT.push_back(thetaT[k]); nthetaN.push_back(thetaN[k]); }
+  };
+  std::size_t ko = 0;
+  const std::size_t nold = pi.size();
+  auto key_old = [&](std::size_t k) { return (std::uint64_t(pi[k]) << 32) | pj[k]; };
+  for (auto& l : local) {
+    for (std::uint64_t key : l) {
+      while (ko < nold && key_old(ko) < key) {
+        if (bonds && bstate[ko] != BondState::None) push_old(ko);
+        ++ko;
+      }
+      if (ko < nold && key_old(ko) == key) { push_old(ko); ++ko; continue; }
+      ni.push_back(std::uint32_t(key >> 32)); nj.push_back(std::uint32_t(key & 0xffffffffu));
+      ntang.push_back(Vec3::Zero());
+      if (bonds) { nstate.push_back(BondState::None); ndref.push_back(0.0); nthetaT.push_back(Vec3::Zero()); nthetaN.push_back(0.0); }
+    }
+  }
+  for (; ko < nold; ++ko)
+    if (bonds && bstate[ko] != BondState::None) push_old(ko);
+
+  pi.swap(ni); pj.swap(nj); tang.swap(ntang);
+  if (bonds) { bstate.swap(nstate); dref.swap(ndref); thetaT.swap(nthetaT); thetaN.swap(nthetaN); }
+  const std::size_t np = pi.size();
+  pf.assign(np, Vec3::Zero());
+  if (phys.rotation || bonds) { pti.assign(np, Vec3::Zero()); ptj.assign(np, Vec3::Zero()); }
+  touch.assign(np, 0);
+  build_csr();
+  x_ref = p.x;
+  need_build = false;
+  ++rebuilds;
+}
+
+void System::Impl::build_csr() {
+  const std::size_t N = p.size();
+  csr_start.assign(N + 1, 0);
+  for (std::size_t k = 0; k < pi.size(); ++k) { ++csr_start[pi[k] + 1]; ++csr_start[pj[k] + 1]; }
+  for (std::size_t i = 0; i < N; ++i) csr_start[i + 1] += csr_start[i];
+  csr_entry.resize(csr_start[N]);
+  std::vector<std::uint32_t> fill(csr_start.begin(), csr_start.end() - 1);
+  for (std::size_t k = 0; k < pi.size(); ++k) {
+    csr_entry[fill[pi[k]]++] = std::uint32_t(2 * k);
+    csr_entry[fill[pj[k]]++] = std::uint32_t(2 * k + 1);
+  }
+}
+
+}  // namespace powdem::dem

@@ -1,0 +1,289 @@
+// Velocity Verlet (kick-drift-kick) for translation and rotation of spheres, the numerical
+// guards, and the System's observers.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include "impl.hpp"
+
+namespace powdem::dem {
+
+System::System(Particles particles, Domain domain, Material material, Physics physics, double skin,
+               Guards guards)
+    : impl_(std::make_unique<Impl>()) {
+  auto& s = *impl_;
+  s.p = std::move(particles);
+  s.dom = domain;
+  s.mat = material;
+  s.phys = physics;
+  s.skin = skin;
+  s.guards = guards;
+  if (skin <= 0.0) throw std::invalid_argument("neighbour skin must be > 0");
+  for (std::size_t i = 0; i < s.p.size(); ++i)
+    if (!(s.p.r[i] > 0.0) || !(s.p.m[i] > 0.0))
+      throw std::invalid_argument("particle " + std::to_string(i) + " has a non-positive radius or mass");
+}
+System::~System() = default;
+System::System(System&&) noexcept = default;
+System& System::operator=(System&&) noexcept = default;
+
+double System::contact_time(double h_ref_over_R) const {
+  const auto& s = *impl_;
+  double m_min = std::numeric_limits<double>::max(), r_max = 0.0, r_min = m_min;
+  for (std::size_t i = 0; i < s.p.size(); ++i) {
+    m_min = std::min(m_min, s.p.m[i]);
+    r_max = std::max(r_max, s.p.r[i]);
+    r_min = std::min(r_min, s.p.r[i]);
+  }
+  const double E = s.mat.E, nu = s.mat.nu;
+  // Effective stiffness per unit of the lightest mass: pair contacts see the reduced mass
+  // (factor 2), tangential springs the rotational coupling 1/m + R^2/I = 3.5/m.
+  const double R_pair = 0.5 * r_max;
+  const double h = h_ref_over_R * r_max;
+  const double k_pair = 2.0 * E / (2.0 * (1.0 - nu * nu)) * std::sqrt(R_pair * h);
+  const double a_pair = std::sqrt(R_pair * h);
+  const double kt_pair = 8.0 * E / (4.0 * (2.0 - nu) * (1.0 + nu)) * a_pair;
+  double k_eff = 2.0 * k_pair;
+  if (s.phys.friction) k_eff = std::max(k_eff, 2.0 * 3.5 * kt_pair);
+  if (!s.platens.empty()) {
+    const double a = std::sqrt(r_max * h);
+    k_eff = std::max(k_eff, 2.0 * E / (1.0 - nu * nu) * a);
+    if (s.phys.friction) k_eff = std::max(k_eff, 3.5 * 8.0 * E / (2.0 * (2.0 - nu) * (1.0 + nu)) * a);
+  }
+  if (s.phys.bonds) {
+    const SolidBridge b{E, nu, s.mat.f_N, s.mat.f_T, s.mat.a_star, s.mat.sigma_b};
+    k_eff = std::max(k_eff, 2.0 * b.k_N(R_pair));
+    k_eff = std::max(k_eff, 2.0 * 3.5 * b.k_T(R_pair));
+    // rotational: k / I with I = 0.4 m r^2
+    k_eff = std::max(k_eff, 2.0 * b.k_bend(R_pair) / (0.4 * r_min * r_min));
+    k_eff = std::max(k_eff, 2.0 * b.k_twist(R_pair) / (0.4 * r_min * r_min));
+  }
+  return std::sqrt(m_min / k_eff);
+}
+
+void System::set_time_step(double dt) {
+  if (!(dt > 0.0) || !std::isfinite(dt)) throw std::invalid_argument("time step must be finite and > 0");
+  impl_->dt = dt;
+}
+double System::time_step() const { return impl_->dt; }
+
+int System::add_platen(const Platen& pl) {
+  auto& s = *impl_;
+  s.platens.push_back(pl);
+  s.platens.back().normal.normalize();
+  const std::size_t N = s.p.size();
+  s.plat_tang.emplace_back(N, Vec3::Zero());
+  s.plat_f.emplace_back(N, Vec3::Zero());
+  s.plat_t.emplace_back(N, Vec3::Zero());
+  s.plat_touch.emplace_back(N, 0);
+  return int(s.platens.size()) - 1;
+}
+std::vector<Platen>& System::platens() { return impl_->platens; }
+const std::vector<Platen>& System::platens() const { return impl_->platens; }
+
+std::size_t System::bond_touching_pairs(double gap_tol) {
+  auto& s = *impl_;
+  if (!s.phys.bonds) throw std::logic_error("bond_touching_pairs needs Physics::bonds");
+  s.build();
+  std::size_t count = 0;
+  for (std::size_t k = 0; k < s.pi.size(); ++k) {
+    const auto i = s.pi[k], j = s.pj[k];
+    const double d = std::sqrt(s.dom.separation(s.p.x[i], s.p.x[j]).squaredNorm());
+    if (d - (s.p.r[i] + s.p.r[j]) < gap_tol) {
+      s.bstate[k] = BondState::Intact;
+      s.dref[k] = d;
+      s.tang[k].setZero();
+      s.thetaT[k].setZero();
+      s.thetaN[k] = 0.0;
+      ++count;
+    }
+  }
+  return count;
+}
+
+void System::step() {
+  auto& s = *impl_;
+  if (!(s.dt > 0.0)) throw std::logic_error("time step not set");
+  const std::size_t N = s.p.size();
+  if (s.need_build) {  // forces at the initial state; histories do not advance
+    s.build();
+    s.hist_dt = 0.0;
+    s.forces();
+    s.gather(false);
+  }
+  s.hist_dt = s.dt;
+  const double dt = s.dt, half = 0.5 * dt;
+  const bool rot = s.phys.rotation;
+  Particles& p = s.p;
+  double max_d2 = 0.0;
+#pragma omp parallel for schedule(static) reduction(max : max_d2)
+  for (std::size_t i = 0; i < N; ++i) {
+    p.v[i] += half * p.inv_m[i] * p.f[i];
+    if (rot) p.w[i] += half * p.inv_I[i] * p.t[i];
+    p.x[i] += dt * p.v[i];
+    max_d2 = std::max(max_d2, (p.x[i] - s.x_ref[i]).squaredNorm());
+  }
+  for (auto& pl : s.platens) pl.point += dt * pl.velocity;
+  ++s.nstep;
+  s.t += dt;
+  if (max_d2 > 0.25 * s.skin * s.skin) s.build();
+  s.forces();
+
+  s.gather(true);
+}
+
+// Per-particle sums in pair order (deterministic), optional second kick, guards.
+void System::Impl::gather(bool kick) {
+  auto& s = *this;
+  const std::size_t N = p.size();
+  const double half = 0.5 * dt;
+  const bool rot = phys.rotation;
+  const auto nplat = s.platens.size();
+  std::size_t first_bad = std::numeric_limits<std::size_t>::max();
+  const bool check_dom = s.guards.check_domain;
+#pragma omp parallel for schedule(static) reduction(min : first_bad)
+  for (std::size_t i = 0; i < N; ++i) {
+    Vec3 F = Vec3::Zero(), T = Vec3::Zero();
+    for (std::uint32_t e = s.csr_start[i]; e < s.csr_start[i + 1]; ++e) {
+      const std::uint32_t code = s.csr_entry[e];
+      const std::uint32_t k = code >> 1;
+      if (code & 1u) {
+        F -= s.pf[k];
+        if (rot) T += s.ptj[k];
+      } else {
+        F += s.pf[k];
+        if (rot) T += s.pti[k];
+      }
+    }
+    for (std::size_t q = 0; q < nplat; ++q) {
+      if (!s.plat_touch[q][i]) continue;
+      F += s.plat_f[q][i];
+      T += s.plat_t[q][i];
+    }
+    p.f[i] = F;
+    if (kick) p.v[i] += half * p.inv_m[i] * F;
+    if (rot) {
+      p.t[i] = T;
+      if (kick) p.w[i] += half * p.inv_I[i] * T;
+    }
+    const double probe = p.x[i].sum() + p.v[i].sum() + p.w[i].sum();
+    if (!std::isfinite(probe) || (check_dom && !s.dom.inside(p.x[i]))) first_bad = std::min(first_bad, i);
+  }
+  if (first_bad != std::numeric_limits<std::size_t>::max()) {
+    const std::size_t i = first_bad;
+    std::ostringstream os;
+    os << "step " << s.nstep << ": particle " << i;
+    if (!std::isfinite(p.x[i].sum())) os << " position is not finite";
+    else if (!std::isfinite(p.v[i].sum())) os << " velocity is not finite";
+    else if (!std::isfinite(p.w[i].sum())) os << " angular velocity is not finite";
+    else os << " left the domain at (" << p.x[i].transpose() << ")";
+    os << " (numerical blow-up: time step too large for the contact stiffness?)";
+    throw NumericalError(os.str());
+  }
+}
+
+void System::evaluate() {
+  auto& s = *impl_;
+  if (s.need_build) s.build();
+  s.hist_dt = s.dt;
+  s.forces();
+  s.gather(false);
+}
+
+void System::run(long long steps) {
+  for (long long k = 0; k < steps; ++k) step();
+}
+
+Particles& System::particles() { return impl_->p; }
+const Particles& System::particles() const { return impl_->p; }
+Domain& System::domain() { return impl_->dom; }
+const Domain& System::domain() const { return impl_->dom; }
+const Physics& System::physics() const { return impl_->phys; }
+const Material& System::material() const { return impl_->mat; }
+void System::set_material(const Material& m) { impl_->mat = m; }
+Guards& System::guards() { return impl_->guards; }
+
+void System::set_box(const Vec3& lo, const Vec3& hi) {
+  auto& s = *impl_;
+  const Vec3 L0 = s.dom.lengths(), L1 = hi - lo;
+  for (auto& x : s.p.x)
+    for (int k = 0; k < 3; ++k)
+      if (s.dom.periodic[k]) x[k] = lo[k] + (x[k] - s.dom.lo[k]) * (L1[k] / L0[k]);
+  for (int k = 0; k < 3; ++k) {
+    s.dom.lo[k] = lo[k];
+    s.dom.hi[k] = hi[k];
+  }
+}
+
+long long System::step_count() const { return impl_->nstep; }
+double System::time() const { return impl_->t; }
+std::size_t System::pair_count() const { return impl_->pi.size(); }
+long long System::rebuild_count() const { return impl_->rebuilds; }
+double System::max_overlap_ratio() const { return impl_->max_ov; }
+const std::vector<BreakEvent>& System::break_log() const { return impl_->breaks; }
+
+std::vector<int> System::coordination() const {
+  const auto& s = *impl_;
+  std::vector<int> z(s.p.size(), 0);
+  for (std::size_t k = 0; k < s.pi.size(); ++k)
+    if (s.touch[k]) { ++z[s.pi[k]]; ++z[s.pj[k]]; }
+  return z;
+}
+
+std::vector<PairView> System::interacting_pairs() const {
+  const auto& s = *impl_;
+  std::vector<PairView> out;
+  for (std::size_t k = 0; k < s.pi.size(); ++k) {
+    const BondState st = s.phys.bonds ? s.bstate[k] : BondState::None;
+    if (s.touch[k] || st != BondState::None) out.push_back({s.pi[k], s.pj[k], st, bool(s.touch[k])});
+  }
+  return out;
+}
+
+Energies System::energies() const {
+  const auto& s = *impl_;
+  Energies e;
+  const auto& p = s.p;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    e.kinetic += 0.5 * p.m[i] * p.v[i].squaredNorm();
+    if (s.phys.rotation) e.kinetic += 0.5 / p.inv_I[i] * p.w[i].squaredNorm();
+  }
+  const double E = s.mat.E, nu = s.mat.nu;
+  const HertzDMT<false> hz{E / (2.0 * (1.0 - nu * nu)), 0.0};
+  const Mindlin mind{E / (4.0 * (2.0 - nu) * (1.0 + nu)), s.mat.mu};
+  const SolidBridge b{E, nu, s.mat.f_N, s.mat.f_T, s.mat.a_star, s.mat.sigma_b};
+  for (std::size_t k = 0; k < s.pi.size(); ++k) {
+    if (!s.touch[k]) continue;
+    const auto i = s.pi[k], j = s.pj[k];
+    const double d = std::sqrt(s.dom.separation(p.x[i], p.x[j]).squaredNorm());
+    const double R = p.r[i] * p.r[j] / (p.r[i] + p.r[j]);
+    const BondState st = s.phys.bonds ? s.bstate[k] : BondState::None;
+    if (st == BondState::None) {
+      const double h = p.r[i] + p.r[j] - d;
+      if (h <= 0.0) continue;
+      e.elastic += hz.energy(h, R);
+      const double kt = mind.stiffness(std::sqrt(R * h));
+      if (s.phys.friction && kt > 0.0) e.elastic += 0.5 * s.tang[k].squaredNorm() / kt;
+    } else if (st == BondState::Intact) {
+      const double uN = s.dref[k] - d;
+      e.elastic += 0.5 * b.k_N(R) * uN * uN + 0.5 * b.k_T(R) * s.tang[k].squaredNorm() +
+                   0.5 * b.k_twist(R) * s.thetaN[k] * s.thetaN[k] + 0.5 * b.k_bend(R) * s.thetaT[k].squaredNorm();
+    } else if (st == BondState::Resumed) {
+      const double uN = s.dref[k] - d;
+      e.elastic += 0.5 * b.k_N(R) * uN * uN + 0.5 * b.k_bend(R) * s.thetaT[k].squaredNorm();
+      const double kt = mind.stiffness(b.radius(R));
+      if (s.phys.friction) e.elastic += 0.5 * s.tang[k].squaredNorm() / kt;
+    }
+  }
+  const HertzDMT<false> hp{E / (1.0 - nu * nu), 0.0};
+  for (std::size_t q = 0; q < s.platens.size(); ++q) {
+    const auto& pl = s.platens[q];
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const double h = p.r[i] - (p.x[i] - pl.point).dot(pl.normal);
+      if (h > 0.0) e.elastic += hp.energy(h, p.r[i]);
+    }
+  }
+  return e;
+}
+
+}  // namespace powdem::dem

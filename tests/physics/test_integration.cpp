@@ -1,0 +1,72 @@
+// Velocity Verlet: an undamped elastic Hertz collision conserves energy with restitution 1,
+// its error falling at second order in the time step; the numerical guard fires on an
+// unstable step.
+#include <cmath>
+#include <gtest/gtest.h>
+#include "cluster_fixture.hpp"
+
+using namespace powdem;
+using powdem::test::Vec3;
+
+namespace {
+struct CollisionResult {
+  double max_energy_error;  // max |E(t) - E0| / E0 during the collision
+  double restitution;
+};
+
+CollisionResult collide(double dt) {
+  const double R = 50e-9, v = 1.0;
+  auto s = test::pair(R, R, 2 * R + 1e-10, dem::Physics{false, false, false, false}, test::material(false));
+  s.set_time_step(dt);
+  s.particles().v[0] = Vec3(v, 0, 0);
+  s.particles().v[1] = Vec3(-v, 0, 0);
+  const double E0 = s.energies().kinetic;
+  double err = 0.0;
+  bool touched = false;
+  for (int k = 0; k < 1000000; ++k) {
+    s.step();
+    const auto e = s.energies();
+    err = std::max(err, std::abs(e.kinetic + e.elastic - E0) / E0);
+    const double gap = (s.particles().x[1] - s.particles().x[0]).norm() - 2 * R;
+    if (gap < 0) touched = true;
+    if (touched && gap > 1e-10) break;
+  }
+  const double v_out = s.particles().v[1].x() - s.particles().v[0].x();
+  return {err, v_out / (2 * v)};
+}
+}  // namespace
+
+TEST(Integration, HertzCollisionConservesEnergySecondOrder) {
+  // Hertz contact duration 2.87 (m*^2 / (R* E*^2 v))^(1/5) ~ 0.24 ns here.
+  const double R = 50e-9, m = 6000 * 4.0 / 3.0 * dem::pi * R * R * R, ms = m / 2;
+  const double Es = test::E_star(test::material(false));
+  const double t_hertz = 2.87 * std::pow(ms * ms / (R / 2 * Es * Es * 2.0), 0.2);
+  const auto coarse = collide(t_hertz / 40);
+  const auto fine = collide(t_hertz / 80);
+  EXPECT_LT(coarse.max_energy_error, 1e-2);
+  EXPECT_LT(fine.max_energy_error, 3e-3);
+  EXPECT_NEAR(fine.restitution, 1.0, 1e-4);
+  const double order = std::log2(coarse.max_energy_error / fine.max_energy_error);
+  EXPECT_NEAR(order, 2.0, 0.3) << "errors " << coarse.max_energy_error << " " << fine.max_energy_error;
+}
+
+TEST(Integration, GuardStopsAnUnstableTimeStep) {
+  auto s = test::cluster(5, dem::Physics{true, true, false, true});
+  s.set_time_step(20.0 * s.contact_time());
+  try {
+    s.run(2000);
+    FAIL() << "an unstable time step ran without error";
+  } catch (const dem::NumericalError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("step "), std::string::npos) << msg;
+    EXPECT_NE(msg.find("particle"), std::string::npos) << msg;
+  }
+}
+
+TEST(Integration, StableStepKeepsEnergyBoundedUnderLoad) {
+  auto s = test::cluster(5, dem::Physics{true, true, true, true});
+  s.run(3000);
+  const auto e = s.energies();
+  EXPECT_TRUE(std::isfinite(e.kinetic + e.elastic));
+  EXPECT_LT(s.max_overlap_ratio(), 0.25);
+}

@@ -1,0 +1,134 @@
+// Invariances: objectivity of the tangential history, periodic images, thread count.
+#include <cmath>
+#include <omp.h>
+#include <Eigen/Geometry>
+#include <gtest/gtest.h>
+#include "cluster_fixture.hpp"
+
+using namespace powdem;
+using powdem::test::Vec3;
+
+namespace {
+// Rotate a bonded, tangentially loaded pair rigidly by `angle` about `axis` through its
+// centre, prescribing the motion, and return the tangential force on particle 0 before
+// and after.
+std::pair<Vec3, Vec3> rigid_rotation(const Vec3& axis, double angle) {
+  const double R = 50e-9, d = 2 * R - 1e-9;
+  auto s = test::pair(R, R, d, dem::Physics{true, true, true, true}, test::material(true), 1e20);
+  s.bond_touching_pairs(1e-12);
+  const double dt = 1e-12;
+  s.set_time_step(dt);
+  for (int k = 0; k < 10; ++k) {  // load the tangential spring along y
+    s.particles().v[0] = Vec3(0, 1.0, 0);
+    s.particles().v[1].setZero();
+    s.step();
+  }
+  auto& p = s.particles();
+  const Vec3 c = 0.5 * (p.x[0] + p.x[1]);
+  const Vec3 r0 = p.x[0] - c, r1 = p.x[1] - c;
+  p.v[0].setZero();
+  s.evaluate();
+  const Vec3 before = p.f[0] - p.f[0].dot(r1.normalized()) * r1.normalized();
+  const int n = 20000;
+  const double w = angle / (n * dt);
+  const Vec3 omega = w * axis.normalized();
+  for (int k = 1; k <= n; ++k) {
+    const Eigen::AngleAxisd rot(k * angle / n, axis.normalized());
+    p.x[0] = c + rot * r0;
+    p.x[1] = c + rot * r1;
+    p.v[0] = omega.cross(p.x[0] - c);
+    p.v[1] = omega.cross(p.x[1] - c);
+    p.w[0] = p.w[1] = omega;
+    s.evaluate();
+  }
+  const Vec3 nrm = (p.x[1] - p.x[0]).normalized();
+  const Vec3 after = p.f[0] - p.f[0].dot(nrm) * nrm;
+  return {before, after};
+}
+}  // namespace
+
+TEST(Objectivity, RigidRotationRotatesTheTangentialForce) {
+  for (const Vec3& axis : {Vec3(0, 0, 1), Vec3(1, 0, 0), Vec3(1, 1, 1)}) {
+    const double angle = dem::pi / 2;
+    const auto [before, after] = rigid_rotation(axis, angle);
+    ASSERT_GT(before.norm(), 0.0);
+    const Eigen::AngleAxisd rot(angle, axis.normalized());
+    const Vec3 expected = rot * before;
+    EXPECT_NEAR(after.norm(), before.norm(), 1e-6 * before.norm()) << axis.transpose();
+    EXPECT_LT((after - expected).norm(), 2e-3 * before.norm()) << "axis " << axis.transpose()
+        << " after " << after.transpose() << " expected " << expected.transpose();
+  }
+}
+
+TEST(Objectivity, RigidlyRotatingStickingPairHasNoSpuriousForce) {
+  const double R = 50e-9;
+  const auto m = test::material(true);
+  const double Rs = R / 2;
+  const double a_e = std::cbrt(3.0 * dem::pi * m.w * Rs * Rs * (1 - m.nu * m.nu) / m.E);
+  const double h_e = a_e * a_e / Rs;
+  auto s = test::pair(R, R, 2 * R - h_e, dem::Physics{true, true, false, true}, m, 1e20);
+  s.set_time_step(1e-12);
+  auto& p = s.particles();
+  const Vec3 c = 0.5 * (p.x[0] + p.x[1]);
+  const Vec3 r0 = p.x[0] - c, r1 = p.x[1] - c;
+  const Vec3 omega(0, 0, 1e8);
+  for (int k = 1; k <= 5000; ++k) {
+    const Eigen::AngleAxisd rot(k * 1e8 * 1e-12, Vec3::UnitZ());
+    p.x[0] = c + rot * r0; p.x[1] = c + rot * r1;
+    p.v[0] = omega.cross(p.x[0] - c); p.v[1] = omega.cross(p.x[1] - c);
+    p.w[0] = p.w[1] = omega;
+    s.evaluate();
+  }
+  const double scale = 2 * dem::pi * m.w * Rs;
+  EXPECT_LT(p.f[0].norm(), 1e-9 * scale);
+}
+
+TEST(Periodic, PairAcrossTheBoundaryFeelsTheSameForce) {
+  const double R = 50e-9, h = 1e-9, L = 1e-6;
+  auto run = [&](double x0) {
+    std::vector<Vec3> x{Vec3(x0, 0.3 * L, 0.4 * L), Vec3(x0 + 2 * R - h, 0.3 * L + 1e-9, 0.4 * L)};
+    dem::Domain d;
+    d.lo = Vec3::Zero();
+    d.hi = Vec3::Constant(L);
+    d.periodic = {true, true, true};
+    auto p = dem::Particles::spheres(x, {R, R}, 6000, 1.0);
+    dem::System s(std::move(p), d, test::material(true), dem::Physics{true, true, false, true}, 10e-9);
+    s.set_time_step(1e-12);
+    s.particles().v[0] = Vec3(0, 0, 1.0);
+    s.step();
+    return s.particles().f[0];
+  };
+  const Vec3 inside = run(0.5 * L);
+  const Vec3 across = run(L - R);  // the second particle sits beyond L: wrapped to the image
+  EXPECT_GT(inside.norm(), 0.0);
+  EXPECT_LT((inside - across).norm(), 1e-9 * inside.norm()) << inside.transpose() << " / " << across.transpose();
+}
+
+namespace {
+struct Snapshot {
+  std::vector<Vec3> x, f, w;
+  std::size_t breaks;
+};
+Snapshot run_with_threads(int threads, dem::Physics ph) {
+  omp_set_num_threads(threads);
+  auto s = test::cluster(8, ph, 50e-9, 11, 1.98, 5.0);
+  s.run(1500);
+  omp_set_num_threads(2);
+  return {s.particles().x, s.particles().f, s.particles().w, s.break_log().size()};
+}
+}  // namespace
+
+TEST(Determinism, BitwiseIdenticalWithOneAndTwoThreads) {
+  for (const auto ph : {dem::Physics{true, true, false, true}, dem::Physics{true, true, true, true}}) {
+    const auto a = run_with_threads(1, ph);
+    const auto b = run_with_threads(2, ph);
+    ASSERT_EQ(a.x.size(), b.x.size());
+    for (std::size_t i = 0; i < a.x.size(); ++i) {
+      ASSERT_EQ(a.x[i], b.x[i]) << "particle " << i << " bonds " << ph.bonds;
+      ASSERT_EQ(a.f[i], b.f[i]) << "particle " << i;
+      ASSERT_EQ(a.w[i], b.w[i]) << "particle " << i;
+    }
+    EXPECT_EQ(a.breaks, b.breaks);
+    if (ph.bonds) { EXPECT_GT(a.breaks, 0u) << "the aggregate case should break bonds"; }
+  }
+}
