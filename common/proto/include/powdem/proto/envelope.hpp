@@ -1,0 +1,67 @@
+#pragma once
+// The wire: one envelope type over multipart ZeroMQ messages. Nothing else touches frames.
+//   [protocol tag "POWDEM1"] [command: 1 byte] [job id: decimal text, "" if none] [JSON body]
+// A ROUTER sees one more frame in front: the peer's routing id. Clients and workers both
+// talk to the coordinator through DEALER sockets (Majordomo style: one socket, one loop).
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <nlohmann/json.hpp>
+#include <zmq.hpp>
+
+namespace powdem::proto {
+
+inline constexpr std::string_view kProtocol = "POWDEM1";
+
+enum class Command : std::uint8_t {
+  // worker -> coordinator
+  Ready = 0x01,       // idle, give me a replica (body: name, threads, host)
+  Heartbeat = 0x02,   // both ways (body from a worker: replica or null)
+  Progress = 0x03,    // body: replica, strain, strain_max, steps
+  Result = 0x04,      // body: replica, result, curve_csv
+  Failed = 0x05,      // body: replica, error, kind ("spec"|"run"|"cancelled")
+  Disconnect = 0x06,  // both ways: the peer is going away
+  // coordinator -> worker
+  Work = 0x10,        // body: replica, index, seed, attempt, spec
+  Cancel = 0x11,      // body: replica; stop computing it
+  // client <-> coordinator
+  Request = 0x20,     // body: op and its arguments
+  Reply = 0x21,       // body: the answer
+  Error = 0x22,       // body: error (message), code
+};
+
+std::string_view command_name(Command command);
+
+struct Envelope {
+  Command command = Command::Heartbeat;
+  std::string job;  // job id in decimal, "" when the message is not about one job
+  nlohmann::json body = nlohmann::json::object();
+};
+
+struct ProtocolError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// DEALER side.
+void send(zmq::socket_t& socket, const Envelope& envelope);
+// Receives one message (blocks unless the socket is readable); throws ProtocolError for a
+// message that is not a valid envelope (it is consumed either way).
+Envelope receive(zmq::socket_t& socket);
+// Waits up to timeout_ms for a message; std::nullopt on timeout.
+std::optional<Envelope> receive(zmq::socket_t& socket, long timeout_ms);
+
+// ROUTER side.
+void send_to(zmq::socket_t& router, const std::string& peer, const Envelope& envelope);
+struct Routed {
+  std::string peer;
+  std::optional<Envelope> envelope;  // empty when the message was not a valid envelope
+  std::string error;                 // why it was not
+};
+Routed receive_routed(zmq::socket_t& router);
+
+// Decodes the envelope frames (without the routing id); throws ProtocolError.
+Envelope decode(const std::vector<zmq::message_t>& frames, std::size_t first = 0);
+
+}  // namespace powdem::proto

@@ -1,0 +1,80 @@
+#pragma once
+// The coordinator: one single-threaded poll loop owning all broker state (ZeroMQ guide,
+// Paranoid Pirate + Majordomo). One ROUTER socket serves workers (who ask for work) and
+// clients (requests); leases and attempts live in the Store, worker liveness in memory.
+#include <atomic>
+#include <deque>
+#include <functional>
+#include <optional>
+#include <set>
+#include <string>
+#include <unordered_map>
+#include <nlohmann/json.hpp>
+#include <zmq.hpp>
+#include "powdem/proto/envelope.hpp"
+#include "powdem/proto/security.hpp"
+#include "store.hpp"
+
+namespace powdem::server {
+
+// Seconds since an arbitrary epoch; wall-clock in powdemd, injectable for tests.
+using Clock = std::function<double()>;
+double wall_clock();
+
+struct BrokerOptions {
+  std::string bind = "tcp://127.0.0.1:5555";
+  double heartbeat_s = 1.0;  // interval of heartbeats both ways
+  int liveness = 3;          // heartbeats missed before a worker counts as dead
+  int max_attempts = 3;      // runs of one replica before it fails for good
+  std::optional<proto::KeyPair> curve;  // server key pair: CURVE on
+};
+
+// A request the broker refuses; code is one of bad_request, bad_spec, not_found.
+struct RequestError : std::runtime_error {
+  RequestError(std::string c, const std::string& what) : std::runtime_error(what), code(std::move(c)) {}
+  std::string code;
+};
+
+class Broker {
+ public:
+  Broker(zmq::context_t& context, Store& store, BrokerOptions options, Clock clock = wall_clock);
+  // Runs until `stop` becomes true.
+  void run(const std::atomic<bool>& stop);
+  // One turn of the loop: wait up to timeout_s for messages, then timers and dispatch.
+  void turn(double timeout_s);
+
+ private:
+  struct Worker {
+    std::string name, host;
+    int threads = 0;
+    double expiry = 0;
+    std::optional<long long> replica;
+    long long job = 0;
+    double strain = 0, strain_max = 0;
+  };
+
+  void on_message(const std::string& peer, const proto::Envelope& envelope);
+  void on_worker(const std::string& peer, const proto::Envelope& envelope);
+  void on_client(const std::string& peer, const proto::Envelope& envelope);
+  nlohmann::json handle_request(const nlohmann::json& body);  // requests.cpp
+  nlohmann::json job_status(long long job);
+  nlohmann::json worker_list();
+  Worker& touch(const std::string& peer, const nlohmann::json& body);
+  void release(Worker& worker);
+  void lose_worker(const std::string& peer, const std::string& reason);
+  void dispatch();
+  void heartbeat();
+  void send(const std::string& peer, proto::Command command, const std::string& job = {},
+            nlohmann::json body = nlohmann::json::object());
+
+  zmq::socket_t socket_;
+  Store& store_;
+  BrokerOptions options_;
+  Clock clock_;
+  std::unordered_map<std::string, Worker> workers_;  // by routing id
+  std::deque<std::string> idle_;
+  long long last_job_ = 0;  // round robin position over jobs
+  double next_heartbeat_ = 0;
+};
+
+}  // namespace powdem::server

@@ -1,0 +1,305 @@
+#include "store.hpp"
+#include "schema.sql.hpp"
+
+namespace powdem::server {
+
+using nlohmann::json;
+
+namespace {
+json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+json opt(const std::optional<long long>& v) { return v ? json(*v) : json(nullptr); }
+}  // namespace
+
+Store::Store(const std::string& path) : db_(path) {
+  db_.exec("PRAGMA journal_mode=WAL");
+  db_.exec("PRAGMA synchronous=NORMAL");
+  db_.exec("PRAGMA foreign_keys=ON");
+  Transaction t(db_);
+  db_.exec(kSchemaSql);
+  t.commit();
+}
+
+int Store::requeue_running(double now) {
+  Transaction t(db_);
+  db_.prepare("UPDATE replicas SET state='queued', worker=NULL, lease_expires=NULL WHERE state='running'").run();
+  const int n = db_.changes();
+  db_.prepare("UPDATE workers SET state='lost', last_seen=?1 WHERE state IN ('idle','busy')").bind(1, now).run();
+  t.commit();
+  return n;
+}
+
+long long Store::submit(const json& spec, double now) {
+  Transaction t(db_);
+  const long long replicas = spec.at("replicas").get<long long>();
+  db_.prepare(
+         "INSERT INTO jobs(name, test, bond_state, diameter, particles, replicas, seed, spec, state, submitted_at) "
+         "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, 'queued', ?9)")
+      .bind(1, spec.value("name", std::string()))
+      .bind(2, spec.at("test").get<std::string>())
+      .bind(3, spec.at("bond_state").get<std::string>())
+      .bind(4, spec.at("diameter").get<double>())
+      .bind(5, spec.at("particles").get<long long>())
+      .bind(6, replicas)
+      .bind(7, static_cast<long long>(spec.at("seed").get<std::uint64_t>()))
+      .bind(8, spec.dump())
+      .bind(9, now)
+      .run();
+  const long long job = db_.last_insert_id();
+  auto insert = db_.prepare("INSERT INTO replicas(job_id, idx, state) VALUES (?1, ?2, 'queued')");
+  for (long long i = 0; i < replicas; ++i) {
+    insert.bind(1, job).bind(2, i).run();
+    insert.reset();
+  }
+  t.commit();
+  return job;
+}
+
+std::optional<Assignment> Store::next_queued(long long after_job) {
+  auto pick = [&](const char* sql, long long arg) -> std::optional<Assignment> {
+    auto s = db_.prepare(sql);
+    s.bind(1, arg);
+    if (!s.step()) return std::nullopt;
+    Assignment a;
+    a.replica = s.integer(0);
+    a.job = s.integer(1);
+    a.index = s.integer(2);
+    a.attempt = static_cast<int>(s.integer(3)) + 1;
+    a.spec = json::parse(s.text(4));
+    return a;
+  };
+  // The lowest-index queued replica of the next job (in id order, wrapping) that has one.
+  static constexpr const char* kAfter =
+      "SELECT r.id, r.job_id, r.idx, r.attempts, j.spec FROM replicas r JOIN jobs j ON j.id = r.job_id "
+      "WHERE r.state='queued' AND r.job_id > ?1 ORDER BY r.job_id, r.idx LIMIT 1";
+  if (auto a = pick(kAfter, after_job)) return a;
+  return pick(kAfter, 0);
+}
+
+void Store::mark_running(long long replica, const std::string& worker, double now, double lease_expires) {
+  Transaction t(db_);
+  db_.prepare(
+         "UPDATE replicas SET state='running', attempts=attempts+1, worker=?2, started_at=?3, lease_expires=?4 "
+         "WHERE id=?1")
+      .bind(1, replica).bind(2, worker).bind(3, now).bind(4, lease_expires).run();
+  db_.prepare(
+         "UPDATE jobs SET state='running', started_at=COALESCE(started_at, ?2) "
+         "WHERE id=(SELECT job_id FROM replicas WHERE id=?1) AND state='queued'")
+      .bind(1, replica).bind(2, now).run();
+  db_.prepare("UPDATE workers SET state='busy', last_seen=?2 WHERE name=?1").bind(1, worker).bind(2, now).run();
+  t.commit();
+}
+
+bool Store::adopt(long long replica, const std::string& worker, double now) {
+  Transaction t(db_);
+  db_.prepare("UPDATE replicas SET state='running', worker=?2 WHERE id=?1 AND state='queued'")
+      .bind(1, replica).bind(2, worker).run();
+  const bool adopted = db_.changes() == 1;
+  t.commit();
+  return adopted;
+}
+
+Outcome Store::store_result(long long replica, const json& result, const std::string& curve_csv,
+                            const std::string& worker, double now) {
+  Transaction t(db_);
+  const std::string state = replica_state(replica);
+  if (state == "done") return Outcome::Duplicate;
+  if (state != "queued" && state != "running") return Outcome::Ignored;
+  auto num = [&](const char* k) -> std::optional<double> {
+    return result.contains(k) && result[k].is_number() ? std::optional<double>(result[k].get<double>()) : std::nullopt;
+  };
+  auto integer = [&](const char* k) -> std::optional<long long> {
+    return result.contains(k) && result[k].is_number_integer() ? std::optional<long long>(result[k].get<long long>())
+                                                               : std::nullopt;
+  };
+  db_.prepare(
+         "UPDATE replicas SET state='done', worker=?2, finished_at=?3, seed=?4, strength=?5, "
+         "strain_at_strength=?6, behaviour=?7, fragments=?8, D=?9, Z=?10, wall_time=?11, result=?12, "
+         "error=NULL, lease_expires=NULL WHERE id=?1")
+      .bind(1, replica).bind(2, worker).bind(3, now)
+      .bind(4, result.contains("seed") ? std::optional<long long>(static_cast<long long>(result["seed"].get<std::uint64_t>()))
+                                       : std::nullopt)
+      .bind(5, num("strength")).bind(6, num("strain_at_strength"))
+      .bind(7, result.value("behaviour", std::string()))
+      .bind(8, integer("fragments")).bind(9, num("D")).bind(10, num("Z")).bind(11, num("wall_time"))
+      .bind(12, result.dump())
+      .run();
+  db_.prepare("INSERT INTO curves(replica_id, csv) VALUES (?1, ?2)").bind(1, replica).bind(2, curve_csv).run();
+  db_.prepare("UPDATE workers SET replicas_done=replicas_done+1, last_seen=?2 WHERE name=?1")
+      .bind(1, worker).bind(2, now).run();
+  finish_job_if_complete(job_of(replica), now);
+  t.commit();
+  return Outcome::Stored;
+}
+
+Outcome Store::store_failure(long long replica, std::optional<long long> seed, const std::string& error, double now) {
+  Transaction t(db_);
+  const std::string state = replica_state(replica);
+  if (state != "queued" && state != "running") return Outcome::Ignored;
+  db_.prepare("UPDATE replicas SET state='failed', finished_at=?2, error=?3, seed=COALESCE(?4, seed), "
+              "lease_expires=NULL WHERE id=?1")
+      .bind(1, replica).bind(2, now).bind(3, error).bind(4, seed).run();
+  finish_job_if_complete(job_of(replica), now);
+  t.commit();
+  return Outcome::Stored;
+}
+
+std::string Store::lose(long long replica, const std::string& reason, int max_attempts, double now) {
+  Transaction t(db_);
+  auto s = db_.prepare("SELECT state, attempts, worker FROM replicas WHERE id=?1");
+  s.bind(1, replica);
+  if (!s.step() || s.text(0) != "running") return s.text(0);
+  const long long attempts = s.integer(1);
+  const std::string worker = s.text(2);
+  db_.prepare("UPDATE workers SET replicas_lost=replicas_lost+1 WHERE name=?1").bind(1, worker).run();
+  std::string state;
+  if (attempts >= max_attempts) {
+    db_.prepare("UPDATE replicas SET state='failed', finished_at=?2, error=?3, lease_expires=NULL WHERE id=?1")
+        .bind(1, replica).bind(2, now)
+        .bind(3, reason + " (attempt " + std::to_string(attempts) + " of " + std::to_string(max_attempts) +
+                     ": no attempts left)")
+        .run();
+    finish_job_if_complete(job_of(replica), now);
+    state = "failed";
+  } else {
+    db_.prepare("UPDATE replicas SET state='queued', worker=NULL, lease_expires=NULL, error=?2 WHERE id=?1")
+        .bind(1, replica).bind(2, reason).run();
+    state = "queued";
+  }
+  t.commit();
+  return state;
+}
+
+std::vector<long long> Store::cancel(long long job, double now) {
+  Transaction t(db_);
+  std::vector<long long> running;
+  auto s = db_.prepare("SELECT id FROM replicas WHERE job_id=?1 AND state='running'");
+  s.bind(1, job);
+  while (s.step()) running.push_back(s.integer(0));
+  db_.prepare("UPDATE replicas SET state='cancelled', finished_at=?2, lease_expires=NULL "
+              "WHERE job_id=?1 AND state IN ('queued','running')")
+      .bind(1, job).bind(2, now).run();
+  db_.prepare("UPDATE jobs SET state='cancelled', finished_at=?2 WHERE id=?1 AND state IN ('queued','running')")
+      .bind(1, job).bind(2, now).run();
+  t.commit();
+  return running;
+}
+
+void Store::worker_seen(const std::string& name, const std::string& host, int threads, const std::string& state,
+                        double now) {
+  Transaction t(db_);
+  db_.prepare(
+         "INSERT INTO workers(name, host, threads, state, first_seen, last_seen) VALUES (?1, ?2, ?3, ?4, ?5, ?5) "
+         "ON CONFLICT(name) DO UPDATE SET host=excluded.host, threads=excluded.threads, state=excluded.state, "
+         "last_seen=excluded.last_seen")
+      .bind(1, name).bind(2, host).bind(3, static_cast<long long>(threads)).bind(4, state).bind(5, now).run();
+  t.commit();
+}
+
+void Store::finish_job_if_complete(long long job, double now) {
+  auto s = db_.prepare(
+      "SELECT SUM(state IN ('queued','running')), SUM(state='done'), SUM(state='failed'), COUNT(*) "
+      "FROM replicas WHERE job_id=?1");
+  s.bind(1, job);
+  s.step();
+  if (s.integer(0) > 0) return;
+  const long long done = s.integer(1), failed = s.integer(2), total = s.integer(3);
+  const std::optional<std::string> error =
+      failed > 0 ? std::optional<std::string>(std::to_string(failed) + " of " + std::to_string(total) +
+                                              " replicas failed")
+                 : std::nullopt;
+  db_.prepare("UPDATE jobs SET state=?2, finished_at=?3, error=?4 WHERE id=?1 AND state IN ('queued','running')")
+      .bind(1, job).bind(2, std::string(done > 0 ? "done" : "failed")).bind(3, now).bind(4, error).run();
+}
+
+long long Store::job_of(long long replica) {
+  auto s = db_.prepare("SELECT job_id FROM replicas WHERE id=?1");
+  s.bind(1, replica);
+  return s.step() ? s.integer(0) : 0;
+}
+
+std::string Store::replica_state(long long replica) {
+  auto s = db_.prepare("SELECT state FROM replicas WHERE id=?1");
+  s.bind(1, replica);
+  return s.step() ? s.text(0) : std::string();
+}
+
+bool Store::job_exists(long long job) {
+  auto s = db_.prepare("SELECT 1 FROM jobs WHERE id=?1");
+  s.bind(1, job);
+  return s.step();
+}
+
+namespace {
+constexpr const char* kJobColumns =
+    "SELECT s.job_id, s.name, s.state, s.bond_state, s.diameter, s.particles, s.replicas, s.queued, s.running, "
+    "s.done, s.failed, s.cancelled, s.mean_strength, s.submitted_at, s.finished_at, j.error, j.spec "
+    "FROM job_summary s JOIN jobs j ON j.id = s.job_id ";
+
+json job_row(const Statement& s, bool with_spec) {
+  json j = {{"job", s.integer(0)},          {"name", s.text(1)},         {"state", s.text(2)},
+            {"bond_state", s.text(3)},      {"diameter", s.real(4)},     {"particles", s.integer(5)},
+            {"replicas", s.integer(6)},     {"queued", s.integer(7)},    {"running", s.integer(8)},
+            {"done", s.integer(9)},         {"failed", s.integer(10)},   {"cancelled", s.integer(11)},
+            {"mean_strength", opt(s.opt_real(12))}, {"submitted_at", s.real(13)},
+            {"finished_at", opt(s.opt_real(14))},   {"error", s.null(15) ? json(nullptr) : json(s.text(15))}};
+  if (with_spec) j["spec"] = json::parse(s.text(16));
+  return j;
+}
+}  // namespace
+
+json Store::job(long long job) {
+  auto s = db_.prepare(std::string(kJobColumns) + "WHERE s.job_id=?1");
+  s.bind(1, job);
+  return s.step() ? job_row(s, true) : json();
+}
+
+json Store::jobs(bool active_only) {
+  auto s = db_.prepare(std::string(kJobColumns) +
+                       (active_only ? "WHERE s.state IN ('queued','running') " : "") + "ORDER BY s.job_id");
+  json out = json::array();
+  while (s.step()) out.push_back(job_row(s, false));
+  return out;
+}
+
+json Store::replicas(long long job) {
+  auto s = db_.prepare(
+      "SELECT idx, seed, state, attempts, worker, strength, strain_at_strength, behaviour, fragments, D, Z, "
+      "wall_time, error FROM replicas WHERE job_id=?1 ORDER BY idx");
+  s.bind(1, job);
+  json out = json::array();
+  while (s.step()) {
+    out.push_back({{"index", s.integer(0)}, {"seed", opt(s.opt_integer(1))}, {"state", s.text(2)},
+                   {"attempts", s.integer(3)}, {"worker", s.null(4) ? json(nullptr) : json(s.text(4))},
+                   {"strength", opt(s.opt_real(5))}, {"strain_at_strength", opt(s.opt_real(6))},
+                   {"behaviour", s.null(7) ? json(nullptr) : json(s.text(7))}, {"fragments", opt(s.opt_integer(8))},
+                   {"D", opt(s.opt_real(9))}, {"Z", opt(s.opt_real(10))}, {"wall_time", opt(s.opt_real(11))},
+                   {"error", s.null(12) ? json(nullptr) : json(s.text(12))}});
+  }
+  return out;
+}
+
+json Store::curves(long long job) {
+  auto s = db_.prepare(
+      "SELECT r.idx, r.seed, c.csv FROM replicas r JOIN curves c ON c.replica_id = r.id WHERE r.job_id=?1 "
+      "ORDER BY r.idx");
+  s.bind(1, job);
+  json out = json::array();
+  while (s.step()) out.push_back({{"index", s.integer(0)}, {"seed", opt(s.opt_integer(1))}, {"csv", s.text(2)}});
+  return out;
+}
+
+std::vector<double> Store::strengths(long long job) {
+  auto s = db_.prepare("SELECT strength FROM replicas WHERE job_id=?1 AND state='done' AND strength IS NOT NULL");
+  s.bind(1, job);
+  std::vector<double> out;
+  while (s.step()) out.push_back(s.real(0));
+  return out;
+}
+
+long long Store::queued_count() {
+  auto s = db_.prepare("SELECT COUNT(*) FROM replicas WHERE state='queued'");
+  s.step();
+  return s.integer(0);
+}
+
+}  // namespace powdem::server
