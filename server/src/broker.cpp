@@ -96,6 +96,7 @@ void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
     lose_worker(peer, "worker disconnected");
     return;
   }
+  const bool fresh = !workers_.count(peer);
   Worker& w = touch(peer, b);
   const double now = clock_();
   switch (e.command) {
@@ -111,6 +112,10 @@ void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
       break;
     case Command::Heartbeat:
     case Command::Progress:
+      if (fresh && (!b.contains("replica") || b["replica"].is_null())) {
+        idle_.push_back(peer);  // an idle worker that knew the previous coordinator
+        store_.worker_seen(w.name, w.host, w.threads, "idle", now);
+      }
       if (b.contains("replica") && b["replica"].is_number_integer()) {
         const long long r = b["replica"].get<long long>();
         if (!w.replica && store_.adopt(r, w.name, now)) {

@@ -1,0 +1,67 @@
+#pragma once
+// powdem-worker: takes replicas one after another from the coordinator (Paranoid Pirate
+// worker). The network thread owns the socket: heartbeats, progress, reconnection with
+// exponential back-off, results kept until acknowledged. Replicas run on a second thread.
+#include <atomic>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <nlohmann/json.hpp>
+#include <zmq.hpp>
+#include "powdem/proto/envelope.hpp"
+#include "powdem/proto/security.hpp"
+
+namespace powdem::worker {
+
+struct WorkerOptions {
+  std::string connect = "tcp://127.0.0.1:5555";
+  std::string name;          // routing id; default host:pid
+  int threads = 1;           // OpenMP threads per replica
+  double heartbeat_s = 1.0;
+  int liveness = 3;
+  double max_backoff_s = 32.0;
+  std::optional<proto::KeyPair> key;  // own CURVE key pair
+  std::string server_key;             // the coordinator's public key
+};
+
+// What the compute thread hands back.
+struct Finished {
+  long long replica = 0, job = 0;
+  bool ok = false;
+  nlohmann::json body;  // RESULT or FAILED body
+};
+
+class Worker {
+ public:
+  explicit Worker(WorkerOptions options);
+  ~Worker();
+  // Runs until stop is requested and the current replica is finished and acknowledged.
+  // `stop` = finish the current replica then leave; `abort` = cancel it and leave.
+  int run(const std::atomic<bool>& stop, const std::atomic<bool>& abort);
+
+ private:
+  void connect();
+  void send(proto::Command command, const std::string& job = {}, nlohmann::json body = nlohmann::json::object());
+  void on_message(const proto::Envelope& envelope, bool stopping);
+  void start(const proto::Envelope& work);
+  void collect(bool stopping);  // the compute thread's outcome, if it is done
+  nlohmann::json hello() const;
+
+  WorkerOptions options_;
+  zmq::context_t context_;
+  std::optional<zmq::socket_t> socket_;
+  std::string host_;
+  // The replica being computed.
+  std::thread compute_;
+  std::atomic<bool> busy_{false}, cancel_{false};
+  std::atomic<double> strain_{0}, strain_max_{0};
+  std::atomic<long long> steps_{0};
+  long long replica_ = 0, job_ = 0;
+  std::mutex mutex_;
+  std::optional<Finished> finished_;  // guarded by mutex_
+  std::optional<Finished> pending_;   // sent, not yet acknowledged
+  int done_count_ = 0;
+};
+
+}  // namespace powdem::worker
