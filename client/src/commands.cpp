@@ -1,0 +1,194 @@
+// Query commands: text for people, --json for scripts.
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <thread>
+#include <unistd.h>
+#include "client.hpp"
+#include "powdem/io/spec.hpp"
+
+namespace powdem::client {
+
+using nlohmann::json;
+
+namespace {
+void print_json(const json& j) { std::cout << j.dump(2) << "\n"; }
+
+std::string num(const json& v, const char* fmt = "%.4g") {
+  if (!v.is_number()) return "-";
+  char buffer[64];
+  std::snprintf(buffer, sizeof buffer, fmt, v.get<double>());
+  return buffer;
+}
+
+std::string text(const json& v) { return v.is_string() ? v.get<std::string>() : v.is_null() ? "-" : v.dump(); }
+
+void print_job_line(const json& j) {
+  std::printf("%-6lld %-10s %4lld/%-4lld done %3lld failed %3lld running  %s\n", j["job"].get<long long>(),
+              j["state"].get<std::string>().c_str(), j["done"].get<long long>(), j["replicas"].get<long long>(),
+              j["failed"].get<long long>(), j["running"].get<long long>(), j.value("name", "").c_str());
+}
+
+}  // namespace
+
+void draw_progress(const json& s, bool tty) {
+  const double p = s.value("progress", 0.0);
+  if (tty) {
+    const int width = 30, filled = static_cast<int>(p * width + 0.5);
+    std::fprintf(stderr, "\r[%s%s] %5.1f%%  %lld/%lld done, %lld failed, %lld running ",
+                 std::string(filled, '#').c_str(), std::string(width - filled, '.').c_str(), 100 * p,
+                 s["done"].get<long long>(), s["replicas"].get<long long>(), s["failed"].get<long long>(),
+                 s["running"].get<long long>());
+  } else {
+    std::fprintf(stderr, "job %lld: %s %.0f%% (%lld/%lld done, %lld failed)\n", s["job"].get<long long>(),
+                 s["state"].get<std::string>().c_str(), 100 * p, s["done"].get<long long>(),
+                 s["replicas"].get<long long>(), s["failed"].get<long long>());
+  }
+  std::fflush(stderr);
+}
+
+namespace {
+bool terminal(const std::string& state) { return state == "done" || state == "failed" || state == "cancelled"; }
+}  // namespace
+
+int exit_for_state(const json& s) {
+  const std::string state = s["state"];
+  if (state == "cancelled") return kCancelled;
+  if (state == "failed" || s["failed"].get<long long>() > 0) return kFailed;
+  return kOk;
+}
+
+std::string weibull_text(const json& w) {
+  return "Weibull (n = " + std::to_string(w["n"].get<int>()) + "): sigma0 = " + num(w["sigma0"]) +
+         " Pa, m = " + num(w["m"], "%.3g") + ", r2 = " + num(w["r2"], "%.4f") +
+         "  (MLE: sigma0 = " + num(w["mle"]["sigma0"]) + " Pa, m = " + num(w["mle"]["m"], "%.3g") + ")";
+}
+
+json wait_for(Connection& c, long long job, bool draw, double timeout_s) {
+  const bool tty = ::isatty(STDERR_FILENO);
+  const auto start = std::chrono::steady_clock::now();
+  std::string last_line;
+  while (true) {
+    json s = c.request("status", {{"job", job}});
+    const std::string line = s["state"].get<std::string>() + std::to_string(s["done"].get<long long>()) +
+                             "/" + std::to_string(s["failed"].get<long long>());
+    if (draw && (tty || line != last_line)) draw_progress(s, tty);
+    last_line = line;
+    if (terminal(s["state"])) {
+      if (draw && tty) std::fprintf(stderr, "\n");
+      return s;
+    }
+    if (timeout_s > 0 &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() > timeout_s)
+      throw ClientError(kError, "job " + std::to_string(job) + " not finished after " + std::to_string(timeout_s) + " s");
+    std::this_thread::sleep_for(std::chrono::milliseconds(tty ? 250 : 500));
+  }
+}
+
+int cmd_submit(Connection& c, const std::string& spec_file, bool json_out) {
+  json spec;
+  try {
+    spec = io::read_json_file(spec_file);
+    io::check_job_spec(spec);  // refuse bad input before it travels
+  } catch (const io::SpecError& e) {
+    throw ClientError(kBadSpec, spec_file + ": " + e.what());
+  }
+  const json r = c.request("submit", {{"spec", spec}});
+  if (json_out) print_json({{"job", r["job"]}});
+  else std::cout << r["job"].get<long long>() << "\n";
+  return kOk;
+}
+
+int cmd_status(Connection& c, std::optional<long long> job, bool json_out) {
+  const json r = job ? c.request("status", {{"job", *job}}) : c.request("status");
+  if (json_out) {
+    print_json(r);
+  } else if (job) {
+    print_job_line(r);
+    std::printf("progress %.1f%%", 100 * r.value("progress", 0.0));
+    if (r["mean_strength"].is_number()) std::printf(", mean strength %s Pa", num(r["mean_strength"]).c_str());
+    if (r["error"].is_string()) std::printf(", %s", r["error"].get<std::string>().c_str());
+    std::printf("\n");
+  } else {
+    std::printf("%lld workers, %lld replicas queued, %zu active jobs\n", r["workers"].get<long long>(),
+                r["queued"].get<long long>(), r["jobs"].size());
+    for (const auto& j : r["jobs"]) print_job_line(j);
+  }
+  return kOk;
+}
+
+int cmd_wait(Connection& c, long long job, bool json_out, double timeout_s) {
+  const json s = wait_for(c, job, !json_out, timeout_s);
+  if (json_out) print_json(s);
+  else print_job_line(s);
+  return exit_for_state(s);
+}
+
+int cmd_jobs(Connection& c, bool json_out) {
+  const json r = c.request("jobs");
+  if (json_out) return print_json(r["jobs"]), kOk;
+  std::printf("%-6s %-10s %-9s %-20s %s\n", "JOB", "STATE", "DONE", "", "NAME");
+  for (const auto& j : r["jobs"]) print_job_line(j);
+  return kOk;
+}
+
+int cmd_workers(Connection& c, bool json_out) {
+  const json r = c.request("workers");
+  if (json_out) return print_json(r["workers"]), kOk;
+  std::printf("%-32s %-6s %-8s %-8s %s\n", "NAME", "STATE", "THREADS", "REPLICA", "STRAIN");
+  for (const auto& w : r["workers"])
+    std::printf("%-32s %-6s %-8d %-8s %s\n", w["name"].get<std::string>().c_str(),
+                w["state"].get<std::string>().c_str(), w["threads"].get<int>(), text(w["replica"]).c_str(),
+                w["replica"].is_null() ? "-" : (num(w["strain"], "%.3f") + "/" + num(w["strain_max"], "%.3f")).c_str());
+  return kOk;
+}
+
+int cmd_results(Connection& c, long long job, bool json_out) {
+  const json r = c.request("results", {{"job", job}});
+  if (json_out) return print_json(r["replicas"]), kOk;
+  std::printf("%-5s %-20s %-9s %-11s %-8s %-10s %-4s %-6s %-6s %-8s %s\n", "INDEX", "SEED", "STATE", "STRENGTH",
+              "STRAIN", "BEHAVIOUR", "FRAG", "D", "Z", "WALL_S", "ERROR");
+  for (const auto& x : r["replicas"])
+    std::printf("%-5lld %-20s %-9s %-11s %-8s %-10s %-4s %-6s %-6s %-8s %s\n", x["index"].get<long long>(),
+                text(x["seed"]).c_str(), x["state"].get<std::string>().c_str(), num(x["strength"]).c_str(),
+                num(x["strain_at_strength"], "%.4f").c_str(), text(x["behaviour"]).c_str(),
+                text(x["fragments"]).c_str(), num(x["D"], "%.3f").c_str(), num(x["Z"], "%.2f").c_str(),
+                num(x["wall_time"], "%.2f").c_str(), x["error"].is_string() ? x["error"].get<std::string>().c_str() : "");
+  return kOk;
+}
+
+int cmd_weibull(Connection& c, long long job, bool json_out) {
+  const json w = c.request("weibull", {{"job", job}});
+  if (json_out) print_json(w);
+  else std::cout << weibull_text(w) << "\n";
+  return kOk;
+}
+
+int cmd_curves(Connection& c, long long job, const std::string& out_dir, bool json_out) {
+  const json r = c.request("curves", {{"job", job}});
+  std::filesystem::create_directories(out_dir);
+  json written = json::array();
+  for (const auto& x : r["curves"]) {
+    char name[64];
+    std::snprintf(name, sizeof name, "replica-%04lld.csv", x["index"].get<long long>());
+    const auto path = (std::filesystem::path(out_dir) / name).string();
+    std::ofstream out(path);
+    if (!(out << x["csv"].get<std::string>())) throw ClientError(kError, path + ": cannot write");
+    written.push_back(path);
+  }
+  if (json_out) print_json({{"job", job}, {"files", written}});
+  else std::printf("%zu curves written to %s\n", written.size(), out_dir.c_str());
+  return kOk;
+}
+
+int cmd_cancel(Connection& c, long long job, bool json_out) {
+  const json r = c.request("cancel", {{"job", job}});
+  if (json_out) print_json(r);
+  else std::printf("job %lld: %s (%lld running replicas stopped)\n", job, text(r["state"]).c_str(),
+                   r["stopped"].get<long long>());
+  return kOk;
+}
+
+}  // namespace powdem::client

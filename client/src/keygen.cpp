@@ -1,0 +1,19 @@
+// `powdem keygen NAME`: a CURVE key pair in NAME.key (secret, 0600) and NAME.pub.
+#include <cstdio>
+#include "client.hpp"
+
+namespace powdem::client {
+
+int cmd_keygen(const std::string& base) {
+  try {
+    const auto keys = proto::generate_keypair();
+    proto::write_keypair(base, keys);
+    std::printf("%s.key (secret: keep it on this host)\n%s.pub (public: give it to the coordinator's --authorized)\n",
+                base.c_str(), base.c_str());
+    return kOk;
+  } catch (const std::runtime_error& e) {
+    throw ClientError(kError, e.what());
+  }
+}
+
+}  // namespace powdem::client
