@@ -23,3 +23,8 @@ file(READ ${_schemas}/result.schema.json POWDEM_RESULT_SCHEMA)
 configure_file(src/schema_texts.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/powdem/io/schema_texts.hpp @ONLY)
 target_sources(powdem_io PRIVATE src/spec_check.cpp src/spec.cpp)
 target_include_directories(powdem_io PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+
+# --- Output formats (xyzr, sample file, VTK, section PNG, curve CSV and gnuplot plots).
+target_sources(powdem_io PRIVATE src/xyzr.cpp src/sample_file.cpp src/vtk.cpp src/section_png.cpp
+  src/curve_csv.cpp src/curve_plot.cpp)
+target_link_libraries(powdem_io PUBLIC powdem_analysis Eigen3::Eigen)

@@ -6,3 +6,11 @@ add_executable(powdem_unit_tests
   test_weibull.cpp)
 target_link_libraries(powdem_unit_tests PRIVATE powdem_analysis GTest::gtest_main powdem_options powdem_warnings)
 gtest_discover_tests(powdem_unit_tests)
+
+# Output formats (common/io writers and readers).
+add_executable(powdem_format_tests
+  test_xyzr_sample.cpp
+  test_vtk_csv.cpp
+  test_section_png.cpp)
+target_link_libraries(powdem_format_tests PRIVATE powdem_io GTest::gtest_main powdem_options powdem_warnings)
+gtest_discover_tests(powdem_format_tests)
