@@ -4,12 +4,6 @@ target_include_directories(powdem_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(powdem_server
   PUBLIC powdem_proto powdem_io powdem_analysis SQLite::SQLite3 spdlog::spdlog powdem_options
   PRIVATE powdem_warnings)
-# The spec parser needs scene::apply_preset (powdem_scene); until that library exists the
-# executable is not built, so the tree stays green.
-if(NOT TARGET powdem_scene)
-  message(STATUS "powdemd: waiting for powdem_scene (apply_preset)")
-  return()
-endif()
 add_executable(powdemd src/main.cpp)
 target_link_libraries(powdemd PRIVATE powdem_server CLI11::CLI11 Threads::Threads powdem_options powdem_warnings)
 install(TARGETS powdemd RUNTIME DESTINATION bin)

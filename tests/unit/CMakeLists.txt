@@ -14,3 +14,15 @@ add_executable(powdem_format_tests
   test_section_png.cpp)
 target_link_libraries(powdem_format_tests PRIVATE powdem_io GTest::gtest_main powdem_options powdem_warnings)
 gtest_discover_tests(powdem_format_tests)
+
+# Job specs (schemas/ and common/io/src/spec*.cpp).
+add_executable(test_spec_check test_spec_check.cpp)
+target_link_libraries(test_spec_check PRIVATE powdem_io GTest::gtest_main powdem_options powdem_warnings)
+target_compile_definitions(test_spec_check PRIVATE POWDEM_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/schemas")
+gtest_discover_tests(test_spec_check)
+if(TARGET powdem_scene)
+  add_executable(test_spec_parse test_spec_parse.cpp)
+  target_link_libraries(test_spec_parse PRIVATE powdem_io GTest::gtest_main powdem_options powdem_warnings)
+  target_compile_definitions(test_spec_parse PRIVATE POWDEM_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/schemas")
+  gtest_discover_tests(test_spec_parse)
+endif()

@@ -132,3 +132,21 @@ TEST(SpecCheck, ResultSchema) {
 }
 
 }  // namespace
+
+namespace {
+TEST(SpecCheck, ValidateFillsSchemaDefaultsButNotPresetValues) {
+  const json normal = powdem::io::validate_job_spec(
+      {{"test", "crush"}, {"bond_state", "aggregate"}, {"diameter", 1e-8}, {"numerics", {{"dt_safety", 0.1}}}});
+  EXPECT_EQ(normal["particles"], 500);
+  EXPECT_EQ(normal["replicas"], 1);
+  EXPECT_EQ(normal["seed"], 1);
+  EXPECT_EQ(normal["material"]["E"], 200e9);
+  EXPECT_EQ(normal["material"]["platen_adhesion"], true);
+  EXPECT_EQ(normal["crush"]["strain_max"], 0.2);
+  EXPECT_EQ(normal["sample"]["packing_particles"], 20000);
+  EXPECT_EQ(normal["numerics"], (json{{"preset", "default"}, {"dt_safety", 0.1}}));
+  EXPECT_FALSE(normal.contains("name"));
+  EXPECT_EQ(powdem::io::validate_job_spec(normal), normal);
+  EXPECT_THROW(powdem::io::validate_job_spec({{"test", "crush"}}), SpecError);
+}
+}  // namespace

@@ -62,6 +62,16 @@ TEST(SpecParse, PresetFirstThenExplicitNumerics) {
   EXPECT_DOUBLE_EQ(s.numerics.loading_rate, fast.loading_rate);
 }
 
+TEST(SpecParse, SchemaDefaultsMatchTheStructs) {
+  // Every default of job.schema.json outside numerics equals the C++ default.
+  json minimal = base();
+  const json normal = io::validate_job_spec(minimal);
+  EXPECT_EQ(normal["material"], io::crush_spec_to_json(io::parse_crush_spec(minimal))["material"]);
+  EXPECT_EQ(normal["crush"], io::crush_spec_to_json(io::parse_crush_spec(minimal))["crush"]);
+  EXPECT_EQ(normal["sample"], io::crush_spec_to_json(io::parse_crush_spec(minimal))["sample"]);
+  EXPECT_EQ(normal["numerics"], (json{{"preset", "default"}}));
+}
+
 TEST(SpecParse, BadSpecThrowsSpecError) {
   json j = base();
   j["diameter"] = -1.0;
@@ -78,11 +88,11 @@ TEST(SpecParse, NormalisedExamplesRoundTripAndStayValid) {
     EXPECT_NO_THROW(io::check_job_spec(normal));
     EXPECT_EQ(normal["replicas"], spec.value("replicas", 1));
     EXPECT_EQ(io::validate_job_spec(normal), normal);  // idempotent
-    EXPECT_EQ(io::crush_spec_to_json(io::parse_crush_spec(normal)), [&] {
-      json n = normal;
-      n.erase("replicas");
-      return n;
-    }());
+    // The schema's defaults are those of crush_spec.hpp: filling them changes nothing.
+    const json full = io::crush_spec_to_json(io::parse_crush_spec(spec));
+    EXPECT_EQ(io::crush_spec_to_json(io::parse_crush_spec(normal)), full);
+    // And the fully expanded spec parses to itself.
+    EXPECT_EQ(io::crush_spec_to_json(io::parse_crush_spec(full)), full);
   }
 }
 

@@ -104,10 +104,4 @@ nlohmann::json crush_spec_to_json(const scene::CrushSpec& s) {
   return out;
 }
 
-nlohmann::json validate_job_spec(const nlohmann::json& spec) {
-  json out = crush_spec_to_json(parse_crush_spec(spec));
-  out["replicas"] = spec.value("replicas", 1);
-  return out;
-}
-
 }  // namespace powdem::io

@@ -180,6 +180,31 @@ void check_job_spec(const nlohmann::json& spec) {
                       fmt_number(strain_max) + "), got " + snaps[i].dump());
 }
 
+namespace {
+// Fills the schema's "default"s into `value` (objects created as needed). Under /numerics
+// only the preset is filled: the preset's values are applied by parse_crush_spec, and a
+// filled-in default would wrongly count as an explicit override of the preset.
+void fill_defaults(const json& schema, json& value, const std::string& pointer) {
+  if (!value.is_object() || !schema.contains("properties")) return;
+  for (const auto& [key, sub] : schema["properties"].items()) {
+    if (pointer == "/numerics" && key != "preset") continue;
+    if (!value.contains(key)) {
+      if (sub.contains("default")) value[key] = sub["default"];
+      else if (sub.value("type", "") == "object") value[key] = json::object();
+      else continue;
+    }
+    fill_defaults(sub, value[key], pointer + "/" + key);
+  }
+}
+}  // namespace
+
+nlohmann::json validate_job_spec(const nlohmann::json& spec) {
+  check_job_spec(spec);
+  json out = spec;
+  fill_defaults(job_schema().document, out, "");
+  return out;
+}
+
 std::string check_result(const nlohmann::json& result) { return result_schema().check(result); }
 
 }  // namespace powdem::io

@@ -24,8 +24,10 @@ nlohmann::json read_json_file(const std::string& path);
 // engine, so a client can check a spec before sending it.
 void check_job_spec(const nlohmann::json& spec);
 
-// Validates a job spec and returns it normalised: every default filled, the numerics
-// preset expanded, plus the job-level "replicas". What the coordinator stores.
+// Validates a job spec and returns it normalised: every default of the schema filled (so
+// that stored specs can be queried field by field), except that under "numerics" only the
+// preset is filled; its values are applied by parse_crush_spec on the worker. Needs no
+// engine: this is what the coordinator stores.
 nlohmann::json validate_job_spec(const nlohmann::json& spec);
 
 // Validates and parses: defaults filled, numerics preset applied first, then the
