@@ -1,0 +1,28 @@
+# Service tests: real processes (powdemd, powdem-worker, powdem) on loopback.
+set(POWDEM_WORKER_PATH "")
+if(TARGET powdem-worker)
+  set(POWDEM_WORKER_PATH "$<TARGET_FILE:powdem-worker>")
+endif()
+configure_file(paths.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/paths.hpp.gen @ONLY)
+file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/include/service_paths.hpp
+  INPUT ${CMAKE_CURRENT_BINARY_DIR}/paths.hpp.gen)
+
+add_library(powdem_service_harness STATIC harness.cpp)
+target_include_directories(powdem_service_harness PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+  ${CMAKE_CURRENT_BINARY_DIR}/include)
+target_link_libraries(powdem_service_harness PUBLIC powdem_proto SQLite::SQLite3 GTest::gtest powdem_options
+  PRIVATE powdem_warnings)
+add_dependencies(powdem_service_harness powdemd powdem)
+
+add_executable(test_service_protocol test_protocol.cpp test_client.cpp)
+target_link_libraries(test_service_protocol PRIVATE powdem_service_harness GTest::gtest_main Threads::Threads
+  powdem_options powdem_warnings)
+gtest_discover_tests(test_service_protocol PROPERTIES LABELS service TIMEOUT 120)
+
+if(TARGET powdem-worker)
+  add_dependencies(powdem_service_harness powdem-worker)
+  add_executable(test_service_e2e test_e2e.cpp)
+  target_link_libraries(test_service_e2e PRIVATE powdem_service_harness GTest::gtest_main Threads::Threads
+    powdem_options powdem_warnings)
+  gtest_discover_tests(test_service_e2e PROPERTIES LABELS service TIMEOUT 300 DISCOVERY_TIMEOUT 30)
+endif()
