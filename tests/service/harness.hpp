@@ -3,7 +3,9 @@
 // loopback, the real database file. A ScriptedWorker is a real protocol peer driven by the
 // test, for cases real workers cannot produce on demand (a result sent twice, silence).
 #include <chrono>
+#include <filesystem>
 #include <map>
+#include <set>
 #include <optional>
 #include <string>
 #include <vector>

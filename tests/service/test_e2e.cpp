@@ -1,0 +1,159 @@
+// End to end with real workers running real replicas (500 particles or fewer, stopped at
+// the strength): results, Weibull, kill -9 of a worker, coordinator restart, SIGTERM, and
+// `powdem run`.
+#include <csignal>
+#include <thread>
+#include <gtest/gtest.h>
+#include "harness.hpp"
+
+namespace powdem::test {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kBeat = "200";
+
+struct Pool {
+  TempDir dir;
+  Coordinator co{dir, {"--heartbeat-ms", kBeat, "--liveness", "5"}};
+  std::vector<Process> workers;
+  Pool() { EXPECT_TRUE(wait_ready(co.endpoint, 10)); }
+  Process& add_worker(const std::string& name) {
+    workers.emplace_back(std::vector<std::string>{POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1",
+                                                  "--heartbeat-ms", kBeat, "--name", name},
+                         dir.file(name + ".log"), std::map<std::string, std::string>{{"POWDEM_CACHE", dir.file("cache")}});
+    return workers.back();
+  }
+  Output client(std::vector<std::string> args) const {
+    args.insert(args.begin(), {POWDEM_PATH, "--server", co.endpoint});
+    return run(args);
+  }
+  long long submit(const json& spec) {
+    const Output o = client({"submit", dir.write("spec.json", spec.dump()), "--json"});
+    EXPECT_EQ(o.code, 0) << o.err;
+    return o.code == 0 ? json::parse(o.out)["job"].get<long long>() : -1;
+  }
+  bool wait_for(const std::string& sql, long long at_least, double timeout_s) const {
+    for (double t = 0; t < timeout_s; t += 0.1) {
+      if (query_int(co.db, sql) >= at_least) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
+  }
+  std::string logs() const {
+    std::string all = "--- powdemd\n" + read_file(co.log);
+    for (const auto& f : std::filesystem::directory_iterator(dir.path()))
+      if (f.path().extension() == ".log" && f.path().string() != co.log)
+        all += "--- " + f.path().filename().string() + "\n" + read_file(f.path().string());
+    return all;
+  }
+};
+
+json spec(int replicas, int particles = 300) {
+  json s = small_spec(replicas, "e2e");
+  s["particles"] = particles;
+  return s;
+}
+
+TEST(EndToEnd, TwoWorkersResultsAndWeibull) {
+  Pool pool;
+  pool.add_worker("a");
+  pool.add_worker("b");
+  const long long job = pool.submit(spec(4, 500));
+  const Output w = pool.client({"wait", std::to_string(job), "--timeout", "240"});
+  ASSERT_EQ(w.code, 0) << w.err << pool.logs();
+  const json results = json::parse(pool.client({"results", std::to_string(job), "--json"}).out);
+  ASSERT_EQ(results.size(), 4u);
+  std::set<long long> seeds;
+  for (const auto& r : results) {
+    EXPECT_EQ(r["state"], "done");
+    EXPECT_GT(r["strength"].get<double>(), 0);
+    seeds.insert(r["seed"].get<long long>());
+  }
+  EXPECT_EQ(seeds.size(), 4u);
+  const Output wb = pool.client({"weibull", std::to_string(job), "--json"});
+  ASSERT_EQ(wb.code, 0) << wb.err;
+  const json fit = json::parse(wb.out);
+  EXPECT_EQ(fit["n"], 4);
+  EXPECT_GT(fit["sigma0"].get<double>(), 0);
+  // Both workers took part.
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(DISTINCT worker) FROM replicas"), 2);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM curves"), 4);
+}
+
+TEST(EndToEnd, KilledWorkerReplicaIsRequeuedAndStoredOnce) {
+  Pool pool;
+  Process& victim = pool.add_worker("victim");
+  const long long job = pool.submit(spec(2));
+  // Wait until the victim is computing (a replica is running), then kill -9.
+  ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='running'", 1, 60)) << pool.logs();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  victim.signal(SIGKILL);
+  victim.wait(5);
+  pool.add_worker("rescuer");
+  const Output w = pool.client({"wait", std::to_string(job), "--timeout", "240"});
+  ASSERT_EQ(w.code, 0) << w.err << pool.logs();
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE state='done'"), 2);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM curves"), 2);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE attempts >= 2"), 1);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE worker='victim'"), 0);
+  EXPECT_NE(read_file(pool.co.log).find("worker went silent"), std::string::npos);
+}
+
+TEST(EndToEnd, CoordinatorRestartLosesNothing) {
+  Pool pool;
+  pool.add_worker("w");
+  const long long job = pool.submit(spec(3));
+  ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='done'", 1, 120)) << pool.logs();
+  pool.co.kill9();
+  const long long done_before = query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE state='done'");
+  pool.co.start();
+  ASSERT_TRUE(wait_ready(pool.co.endpoint, 10));
+  const Output w = pool.client({"wait", std::to_string(job), "--timeout", "240"});
+  ASSERT_EQ(w.code, 0) << w.err << pool.logs();
+  EXPECT_GE(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE state='done'"), done_before);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE state='done'"), 3);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM curves"), 3);
+}
+
+TEST(EndToEnd, SigtermFinishesTheCurrentReplicaThenExits) {
+  Pool pool;
+  Process& w = pool.add_worker("w");
+  pool.submit(spec(2));
+  ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='running'", 1, 60)) << pool.logs();
+  w.signal(SIGTERM);
+  const auto code = w.wait(120);
+  ASSERT_TRUE(code.has_value()) << pool.logs();
+  EXPECT_EQ(*code, 0);
+  // The replica it had was finished and stored, not abandoned; it took no other.
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE state='done'"), 1) << pool.logs();
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE state='queued'"), 1);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT MAX(attempts) FROM replicas"), 1);
+}
+
+TEST(EndToEnd, BadSpecReachingAWorkerIsAFailureWithItsMessage) {
+  Pool pool;
+  pool.add_worker("w");
+  json s = spec(1);
+  s["sample"]["sample_file"] = pool.dir.file("no-such-sample.xyzr");
+  const long long job = pool.submit(s);
+  const Output w = pool.client({"wait", std::to_string(job), "--timeout", "60"});
+  EXPECT_EQ(w.code, 6) << w.err;
+  const std::string error = query_text(pool.co.db, "SELECT error FROM replicas");
+  EXPECT_NE(error.find("no-such-sample.xyzr"), std::string::npos) << error;
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE strength IS NOT NULL"), 0);
+}
+
+TEST(EndToEnd, PowdemRunLocalPool) {
+  TempDir dir;
+  const auto spec_file = dir.write("spec.json", spec(3).dump());
+  const Output o = run({POWDEM_PATH, "run", spec_file, "--workers", "2"}, {{"POWDEM_CACHE", dir.file("cache")}},
+                       dir.path());
+  ASSERT_EQ(o.code, 0) << o.out << o.err << read_file(dir.file("powdem-run.log"));
+  EXPECT_NE(o.out.find("Weibull (n = 3)"), std::string::npos) << o.out;
+  EXPECT_EQ(query_int(dir.file("powdem.db"), "SELECT COUNT(*) FROM finished_replicas"), 3);
+  EXPECT_NE(read_file(dir.file("powdem-job-1/results.json")).find("\"done\""), std::string::npos);
+}
+
+}  // namespace
+}  // namespace powdem::test
