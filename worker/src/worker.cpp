@@ -184,7 +184,9 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
       last_progress = last_sent = Steady::now();
     }
     if (seconds_since(last_sent) >= options_.heartbeat_s) {
-      send(Command::Heartbeat, busy_ ? std::to_string(job_) : std::string(), {{"replica", current}});
+      json beat = hello();
+      beat["replica"] = current;
+      send(Command::Heartbeat, busy_ ? std::to_string(job_) : std::string(), beat);
       last_sent = Steady::now();
     }
     if (seconds_since(last_heard) > options_.heartbeat_s * options_.liveness) {
@@ -194,7 +196,9 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
       backoff = std::min(2 * backoff, options_.max_backoff_s);
       connect();
       if (busy_) {
-        send(Command::Heartbeat, std::to_string(job_), {{"replica", replica_}});
+        json beat = hello();
+        beat["replica"] = replica_;
+        send(Command::Heartbeat, std::to_string(job_), beat);
       } else if (!stopping) {
         send(Command::Ready, {}, hello());
       }

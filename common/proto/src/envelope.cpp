@@ -75,7 +75,12 @@ Envelope receive(zmq::socket_t& socket) { return decode(receive_frames(socket));
 
 std::optional<Envelope> receive(zmq::socket_t& socket, long timeout_ms) {
   zmq::pollitem_t items[] = {{socket.handle(), 0, ZMQ_POLLIN, 0}};
-  zmq::poll(items, 1, std::chrono::milliseconds(timeout_ms));
+  try {
+    zmq::poll(items, 1, std::chrono::milliseconds(timeout_ms));
+  } catch (const zmq::error_t& e) {
+    if (e.num() == EINTR) return std::nullopt;  // a signal: the caller checks its flags
+    throw;
+  }
   if (!(items[0].revents & ZMQ_POLLIN)) return std::nullopt;
   return receive(socket);
 }

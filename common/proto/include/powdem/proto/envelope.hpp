@@ -49,7 +49,7 @@ void send(zmq::socket_t& socket, const Envelope& envelope);
 // Receives one message (blocks unless the socket is readable); throws ProtocolError for a
 // message that is not a valid envelope (it is consumed either way).
 Envelope receive(zmq::socket_t& socket);
-// Waits up to timeout_ms for a message; std::nullopt on timeout.
+// Waits up to timeout_ms for a message; std::nullopt on timeout or when a signal interrupts.
 std::optional<Envelope> receive(zmq::socket_t& socket, long timeout_ms);
 
 // ROUTER side.
