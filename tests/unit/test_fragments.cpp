@@ -69,3 +69,10 @@ TEST(Fragments, UnionFindAgreesWithBruteForce) {
   for (auto k : s.sizes) total += k;
   EXPECT_EQ(total, n);
 }
+
+TEST(Fragments, CoordinationNumbers) {
+  // A star around node 0 plus a self-edge that must not count.
+  const auto z = coordination_numbers(5, {{0, 1}, {2, 0}, {0, 3}, {4, 4}});
+  EXPECT_EQ(z, (std::vector<double>{3, 1, 1, 1, 0}));
+  EXPECT_THROW(coordination_numbers(2, {{0, 2}}), std::invalid_argument);
+}

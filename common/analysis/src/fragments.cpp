@@ -57,6 +57,20 @@ std::vector<std::size_t> component_labels(std::size_t n, const std::vector<Edge>
   return labels;
 }
 
+std::vector<double> coordination_numbers(std::size_t n, const std::vector<Edge>& edges) {
+  std::vector<double> z(n, 0.0);
+  for (const auto& [a, b] : edges) {
+    if (a >= n || b >= n) {
+      throw std::invalid_argument("coordination_numbers: edge (" + std::to_string(a) + ", " + std::to_string(b) +
+                                  ") names a node outside the " + std::to_string(n) + " particles");
+    }
+    if (a == b) continue;
+    z[a] += 1.0;
+    z[b] += 1.0;
+  }
+  return z;
+}
+
 FragmentStats find_fragments(std::size_t n, const std::vector<Edge>& edges, std::size_t min_size) {
   UnionFind uf = build(n, edges);
   FragmentStats s;

@@ -39,6 +39,11 @@ struct FragmentStats {
 // Throws std::invalid_argument if an edge names a node >= n.
 std::vector<std::size_t> component_labels(std::size_t n, const std::vector<Edge>& edges);
 
+// Number of edges at each node (coordination number Z of each particle when the edges are
+// the contacts or bridges); a repeated edge counts twice, a self-edge (i, i) not at all.
+// Throws std::invalid_argument if an edge names a node >= n.
+std::vector<double> coordination_numbers(std::size_t n, const std::vector<Edge>& edges);
+
 // Component sizes and counts; components smaller than min_size particles are counted in
 // count_all but not in count_significant (min_size = 0 or 1: every component is significant).
 FragmentStats find_fragments(std::size_t n, const std::vector<Edge>& edges, std::size_t min_size = 1);
