@@ -129,7 +129,7 @@ int cmd_wait(Connection& c, long long job, bool json_out, double timeout_s) {
 int cmd_jobs(Connection& c, bool json_out) {
   const json r = c.request("jobs");
   if (json_out) return print_json(r["jobs"]), kOk;
-  std::printf("%-6s %-10s %-9s %-20s %s\n", "JOB", "STATE", "DONE", "", "NAME");
+  std::printf("%-6s %-10s %-45s %s\n", "JOB", "STATE", "REPLICAS", "NAME");
   for (const auto& j : r["jobs"]) print_job_line(j);
   return kOk;
 }

@@ -131,6 +131,26 @@ TEST(EndToEnd, SigtermFinishesTheCurrentReplicaThenExits) {
   EXPECT_EQ(query_int(pool.co.db, "SELECT MAX(attempts) FROM replicas"), 1);
 }
 
+TEST(EndToEnd, CancelStopsTheComputingWorker) {
+  Pool pool;
+  pool.add_worker("w");
+  json long_job = spec(2);
+  long_job["numerics"]["stop_at_strength"] = false;
+  long_job["crush"]["strain_max"] = 0.3;
+  const long long job = pool.submit(long_job);
+  ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='running'", 1, 60)) << pool.logs();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const Output c = pool.client({"cancel", std::to_string(job)});
+  ASSERT_EQ(c.code, 0) << c.err;
+  const long long next = pool.submit(spec(1));
+  const Output w = pool.client({"wait", std::to_string(next), "--timeout", "120"});
+  EXPECT_EQ(w.code, 0) << w.err << pool.logs();
+  EXPECT_EQ(pool.client({"wait", std::to_string(job)}).code, 7);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE job_id=" + std::to_string(job) +
+                                      " AND state='cancelled'"), 2);
+  EXPECT_NE(read_file(pool.dir.file("w.log")).find("cancelled by the coordinator"), std::string::npos) << pool.logs();
+}
+
 TEST(EndToEnd, BadSpecReachingAWorkerIsAFailureWithItsMessage) {
   Pool pool;
   pool.add_worker("w");
