@@ -19,7 +19,8 @@
 //                 before the window) * (points in the window), and >= min_burst_breaks.
 //
 // The strength is the raw running maximum max_{j<i} stress_j just before the first drop, at
-// the strain of the point where it was reached (a median would clip a sharp brittle peak); without a clear drop it falls back to the maximum stress.
+// the strain of the point where it was reached (a median would clip a sharp brittle peak);
+// without a clear drop it falls back to the maximum stress.
 #include <cstddef>
 #include <vector>
 
