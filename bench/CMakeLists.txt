@@ -1,1 +1,2 @@
-# bench: targets are added by the part's owner
+add_executable(powdem-packing-probe packing_probe.cpp)
+target_link_libraries(powdem-packing-probe PRIVATE powdem_scene powdem_options powdem_warnings)

@@ -65,8 +65,8 @@ void System::Impl::pair_forces() {
       const double R = ri * rj / rsum;            // R*
       const double m_star = M[i] * M[j] / (M[i] + M[j]);
       const double arm_i = ri - 0.5 * h, arm_j = rj - 0.5 * h;
-      if (h > 0.0) {
-        const double ov = h / std::min(ri, rj);
+      {  // guard: Hertz overlap, or bridge compression from its reference distance
+        const double ov = (state == BondState::None ? h : (Bond ? dref[k] - d : h)) / std::min(ri, rj);
         if (ov > my.ratio) { my.ratio = ov; my.pair = k; }
       }
       // Relative velocity of i's contact point with respect to j's.

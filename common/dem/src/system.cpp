@@ -240,6 +240,17 @@ std::vector<PairView> System::interacting_pairs() const {
   return out;
 }
 
+Eigen::Matrix3d System::virial_stress(double volume) const {
+  const auto& s = *impl_;
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+  for (std::size_t k = 0; k < s.pi.size(); ++k) {
+    if (!s.touch[k]) continue;
+    const Vec3 r = s.dom.separation(s.p.x[s.pi[k]], s.p.x[s.pj[k]]);
+    sum -= r * s.pf[k].transpose();
+  }
+  return sum / volume;
+}
+
 Energies System::energies() const {
   const auto& s = *impl_;
   Energies e;

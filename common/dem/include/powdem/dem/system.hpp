@@ -109,6 +109,9 @@ class System {
   long long step_count() const;
   double time() const;
   Energies energies() const;
+  // Virial (contact) stress of the pair forces, compression positive:
+  // sigma = -(1/V) sum over pairs of r_ij (x) f_i, with r_ij from i to j.
+  Eigen::Matrix3d virial_stress(double volume) const;
   std::vector<int> coordination() const;          // contacts (touching or bonded) per particle
   std::vector<PairView> interacting_pairs() const;
   const std::vector<BreakEvent>& break_log() const;
