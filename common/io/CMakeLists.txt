@@ -10,7 +10,7 @@ else()
   target_include_directories(powdem_io PUBLIC ${PROJECT_SOURCE_DIR}/common/scene/include)
 endif()
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/replica.cpp)
-  target_sources(powdem_io PRIVATE src/replica.cpp)
+  target_sources(powdem_io PRIVATE src/replica.cpp src/packing_cache.cpp)
 endif()
 
 # --- JSON specs (service): the schemas are embedded at build time, so installed binaries

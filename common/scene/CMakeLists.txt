@@ -1,6 +1,9 @@
 # Scenes on top of the engine (packing, samples, crushing); still free of I/O.
 add_library(powdem_scene STATIC
   src/geometry.cpp
-  src/packing.cpp)
+  src/packing.cpp
+  src/sample.cpp
+  src/crush.cpp
+  src/crush_spec.cpp)
 target_include_directories(powdem_scene PUBLIC include)
 target_link_libraries(powdem_scene PUBLIC powdem_dem powdem_analysis powdem_options PRIVATE powdem_warnings)

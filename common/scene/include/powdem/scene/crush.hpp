@@ -1,0 +1,74 @@
+#pragma once
+// The crushing test (MODEL.md, Section "Crushing test"): two rigid platens touching the
+// sample's poles approach at a constant (or energy-adaptive) speed to strain_max.
+// Stress = total platen force / (pi R_s^2); strain = approach / initial diameter.
+#include <functional>
+#include <optional>
+#include <vector>
+#include "powdem/analysis/behaviour.hpp"
+#include "powdem/analysis/fragments.hpp"
+#include "powdem/analysis/strength.hpp"
+#include "powdem/dem/system.hpp"
+#include "powdem/scene/crush_spec.hpp"
+#include "powdem/scene/sample.hpp"
+
+namespace powdem::scene {
+
+struct CurvePoint {
+  double strain = 0.0;
+  double stress = 0.0;          // Pa, compression positive (mean of both platens)
+  int breaks_tensile = 0;       // bridge breaks since the previous point
+  int breaks_shear = 0;
+  double coordination = 0.0;    // mean contacts per particle
+  double energy_ratio = 0.0;    // kinetic / elastic energy
+  long long step = 0;
+};
+
+struct CrushProgress {
+  double strain = 0.0, strain_max = 0.0;
+  long long steps = 0;
+};
+
+struct CrushObserver {
+  // Return false to cancel (the run then throws Cancelled).
+  std::function<bool(const CrushProgress&)> progress;
+  // Called once at each of spec.snapshot_strains (and at the end if asked) with the state.
+  std::function<void(double strain, const dem::System&)> snapshot;
+};
+
+struct Cancelled : std::runtime_error { using std::runtime_error::runtime_error; };
+
+struct CrushResult {
+  std::vector<CurvePoint> curve;
+  double strength = 0.0, strain_at_strength = 0.0;
+  double max_stress = 0.0, strain_at_max = 0.0;
+  bool first_drop = false;                 // strength from the first clear drop (plastic)
+  analysis::Behaviour behaviour = analysis::Behaviour::agglomerate;
+  analysis::BehaviourResult behaviour_details;
+  analysis::FragmentStats fragments;
+  double relative_density = 0.0;           // internal, before crushing
+  double coordination = 0.0;               // mean Z before crushing
+  double rumpf = 0.0;                      // agglomerates: D Z |N_DMT| / (pi (2R)^2), Eq. 11
+  bool quasi_static = true;
+  double max_energy_ratio = 0.0;           // up to the strength
+  long long steps = 0;
+  double strain_reached = 0.0;
+  double wall_seconds = 0.0, prep_seconds = 0.0;
+  double particle_steps_per_second = 0.0;
+  double time_step = 0.0, contact_time = 0.0, platen_speed = 0.0;
+  double sample_radius = 0.0, sample_height = 0.0;
+  std::size_t bonds = 0;
+  int breaks_tensile = 0, breaks_shear = 0;
+  Preparation preparation;
+};
+
+// Crushes a prepared sample (positions in metres, as from prepare_agglomerate/aggregate).
+CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const CrushObserver& observer = {});
+
+// The whole replica: cut a sample from `packing` with the spec's seed, prepare it as the
+// spec's bond state, crush it.
+CrushResult crush_replica(const CrushSpec& spec, const Packing& packing, const CrushObserver& observer = {});
+// The same from given particles (metres), e.g. a sample exported from another code.
+CrushResult crush_particles(const CrushSpec& spec, const Sample& sample, const CrushObserver& observer = {});
+
+}  // namespace powdem::scene

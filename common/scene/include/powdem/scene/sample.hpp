@@ -1,0 +1,47 @@
+#pragma once
+// Samples cut from a packing, and their preparation as agglomerates (DMT equilibrium) or
+// aggregates (sintered, bridges on every touching pair). MODEL.md, "Sample preparation".
+#include <cstdint>
+#include <vector>
+#include "powdem/dem/system.hpp"
+#include "powdem/scene/crush_spec.hpp"
+#include "powdem/scene/packing.hpp"
+
+namespace powdem::scene {
+
+struct Sample {
+  std::vector<dem::Vec3> x;   // m, centred on the sample's centroid
+  std::vector<double> r;      // m
+};
+
+// The n particles nearest to a random centre of the periodic packing (images unwrapped),
+// scaled from unit mean diameter to `diameter` metres. The centre comes from `seed`.
+Sample cut_sample(const Packing& packing, int n, std::uint64_t seed, double diameter);
+
+// Radius of the smallest sphere about the centroid enclosing every particle.
+double sample_radius(const Sample& s);
+// Internal relative density: solid fraction in a sphere of 0.7 sample radii.
+double internal_density(const Sample& s);
+double mean_diameter(const Sample& s);
+
+// The engine's material from the spec's (work of adhesion w = 2 gamma).
+dem::Material engine_material(const Material& m, double damping);
+
+struct Preparation {
+  Sample sample;
+  double shrink = 1.0;          // homothetic factor applied to the positions
+  long long relax_steps = 0;
+  double mean_a_star = 0.0;     // aggregates: mean geometric a* = sqrt(h / R*) of bonded pairs
+};
+
+// Agglomerate: contacts brought to the DMT equilibrium indentation h_e (MODEL.md:
+// a_e^3 = 3 pi w R*^2 (1-nu^2)/E, h_e = a_e^2/R*) by a homothetic approach of h_e per
+// contact, then relaxed with adhesion, friction and damping to rest (N = 0 per contact).
+Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numerics& num);
+
+// Aggregate: homothetic densification until the mean a* over overlapping pairs equals
+// m.bond_radius, with the neck-growth relation a_b^2 = 4 R* h (MODEL.md). Bridges are
+// then formed stress-free on every overlapping pair by the crushing scene.
+Preparation prepare_aggregate(const Sample& s, const Material& m);
+
+}  // namespace powdem::scene

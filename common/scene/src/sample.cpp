@@ -1,0 +1,148 @@
+#include "powdem/scene/sample.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include "powdem/scene/geometry.hpp"
+#include "powdem/scene/random.hpp"
+
+namespace powdem::scene {
+
+using dem::Vec3;
+
+Sample cut_sample(const Packing& packing, int n, std::uint64_t seed, double diameter) {
+  const std::size_t N = packing.x.size();
+  if (n < 1 || std::size_t(n) > N)
+    throw std::invalid_argument("sample of " + std::to_string(n) + " particles from a packing of " + std::to_string(N));
+  Rng rng(seed ^ 0x5a3c1e2d4b6f7089ull);
+  const double L = packing.L;
+  const Vec3 c(rng.uniform() * L, rng.uniform() * L, rng.uniform() * L);
+  std::vector<std::pair<double, std::uint32_t>> dist(N);
+  std::vector<Vec3> rel(N);
+  for (std::size_t i = 0; i < N; ++i) {
+    Vec3 d = packing.x[i] - c;
+    for (int k = 0; k < 3; ++k) d[k] -= L * std::round(d[k] / L);  // nearest image
+    rel[i] = d;
+    dist[i] = {d.squaredNorm(), std::uint32_t(i)};
+  }
+  std::partial_sort(dist.begin(), dist.begin() + n, dist.end());
+  std::sort(dist.begin(), dist.begin() + n, [](auto& a, auto& b) { return a.second < b.second; });
+  Sample s;
+  Vec3 centroid = Vec3::Zero();
+  for (int k = 0; k < n; ++k) {
+    s.x.push_back(rel[dist[k].second] * diameter);
+    s.r.push_back(packing.r[dist[k].second] * diameter);
+    centroid += s.x.back();
+  }
+  centroid /= n;
+  for (auto& x : s.x) x -= centroid;
+  return s;
+}
+
+double sample_radius(const Sample& s) {
+  double R = 0.0;
+  for (std::size_t i = 0; i < s.x.size(); ++i) R = std::max(R, s.x[i].norm() + s.r[i]);
+  return R;
+}
+
+double internal_density(const Sample& s) {
+  Vec3 c = Vec3::Zero();
+  for (const auto& x : s.x) c += x;
+  c /= double(s.x.size());
+  return solid_fraction_in_sphere(s.x, s.r, c, 0.7 * sample_radius(s));
+}
+
+double mean_diameter(const Sample& s) {
+  return 2.0 * std::accumulate(s.r.begin(), s.r.end(), 0.0) / double(s.r.size());
+}
+
+dem::Material engine_material(const Material& m, double damping) {
+  dem::Material e;
+  e.E = m.E;
+  e.nu = m.nu;
+  e.w = 2.0 * m.gamma;
+  e.mu = m.mu;
+  e.sigma_b = m.sigma_b;
+  e.a_star = m.bond_radius;
+  e.f_N = m.f_N;
+  e.f_T = m.f_T;
+  e.damping = damping;
+  e.platen_adhesion = m.platen_adhesion;
+  e.platen_friction = m.platen_friction;
+  return e;
+}
+
+namespace {
+void scale_positions(Sample& s, double f) {
+  for (auto& x : s.x) x *= f;
+}
+dem::Domain open_box(const Sample& s) {
+  dem::Domain d;
+  const double R = sample_radius(s);
+  d.lo = Vec3::Constant(-4.0 * R);
+  d.hi = Vec3::Constant(4.0 * R);
+  return d;
+}
+}  // namespace
+
+Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numerics& num) {
+  Preparation out;
+  out.sample = s;
+  const double d = mean_diameter(s), Rs = 0.25 * d;  // R* of two mean spheres
+  const double w = 2.0 * m.gamma;
+  if (w > 0.0) {
+    const double a_e = std::cbrt(3.0 * dem::pi * w * Rs * Rs * (1.0 - m.nu * m.nu) / m.E);
+    const double h_e = a_e * a_e / Rs;
+    out.shrink = 1.0 - h_e / d;
+    scale_positions(out.sample, out.shrink);
+  }
+  // Relaxation to rest: adhesion, friction, strong contact damping, no platens.
+  auto mat = engine_material(m, 0.5);
+  dem::Physics ph{w > 0.0, m.mu > 0.0, false, num.rotations};
+  auto parts = dem::Particles::spheres(out.sample.x, out.sample.r, m.density, 1.0);
+  dem::System sys(std::move(parts), open_box(out.sample), mat, ph, num.skin * d);
+  const double t_c = sys.contact_time();
+  sys.set_time_step(num.dt_safety * t_c);
+  // Rest: kinetic energy below 1e-4 of the elastic energy, checked every 200 steps.
+  for (int block = 0; block < 100; ++block) {
+    sys.run(200);
+    const auto e = sys.energies();
+    if (e.kinetic <= 1e-4 * e.elastic) break;
+  }
+  out.relax_steps = sys.step_count();
+  out.sample.x = sys.particles().x;
+  return out;
+}
+
+Preparation prepare_aggregate(const Sample& s, const Material& m) {
+  Preparation out;
+  out.sample = s;
+  const double d = mean_diameter(s);
+  const auto candidates = near_pairs(s.x, s.r, 0.1 * d);
+  // Mean geometric a* = sqrt(h/R*) over overlapping pairs after scaling positions by f.
+  auto mean_a_star = [&](double f) {
+    double sum = 0.0;
+    int cnt = 0;
+    for (const auto& gp : candidates) {
+      const double dist = f * (s.x[gp.b] - s.x[gp.a]).norm();
+      const double h = s.r[gp.a] + s.r[gp.b] - dist;
+      if (h <= 0.0) continue;
+      const double R = s.r[gp.a] * s.r[gp.b] / (s.r[gp.a] + s.r[gp.b]);
+      sum += std::sqrt(h / R);
+      ++cnt;
+    }
+    return cnt ? sum / cnt : 0.0;
+  };
+  double lo = 0.8, hi = 1.0;  // mean a* decreases with f
+  for (int it = 0; it < 60; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (mean_a_star(mid) > m.bond_radius ? lo : hi) = mid;
+  }
+  out.shrink = 0.5 * (lo + hi);
+  out.mean_a_star = mean_a_star(out.shrink);
+  scale_positions(out.sample, out.shrink);
+  return out;
+}
+
+}  // namespace powdem::scene
