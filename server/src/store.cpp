@@ -104,8 +104,10 @@ Outcome Store::store_result(long long replica, const json& result, const std::st
   const std::string state = replica_state(replica);
   if (state == "done") return Outcome::Duplicate;
   if (state != "queued" && state != "running") return Outcome::Ignored;
-  auto num = [&](const char* k) -> std::optional<double> {
-    return result.contains(k) && result[k].is_number() ? std::optional<double>(result[k].get<double>()) : std::nullopt;
+  auto num = [&](const char* k, const char* alias = nullptr) -> std::optional<double> {
+    if (result.contains(k) && result[k].is_number()) return result[k].get<double>();
+    if (alias && result.contains(alias) && result[alias].is_number()) return result[alias].get<double>();
+    return std::nullopt;
   };
   auto integer = [&](const char* k) -> std::optional<long long> {
     return result.contains(k) && result[k].is_number_integer() ? std::optional<long long>(result[k].get<long long>())
@@ -120,7 +122,8 @@ Outcome Store::store_result(long long replica, const json& result, const std::st
                                        : std::nullopt)
       .bind(5, num("strength")).bind(6, num("strain_at_strength"))
       .bind(7, result.value("behaviour", std::string()))
-      .bind(8, integer("fragments")).bind(9, num("D")).bind(10, num("Z")).bind(11, num("wall_time"))
+      .bind(8, integer("fragments")).bind(9, num("relative_density", "D")).bind(10, num("coordination", "Z"))
+      .bind(11, num("wall_seconds", "wall_time"))
       .bind(12, result.dump())
       .run();
   db_.prepare("INSERT INTO curves(replica_id, csv) VALUES (?1, ?2)").bind(1, replica).bind(2, curve_csv).run();

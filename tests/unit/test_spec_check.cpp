@@ -124,11 +124,15 @@ TEST(SpecCheck, MalformedJsonNamesOrigin) {
 }
 
 TEST(SpecCheck, ResultSchema) {
-  const json good = {{"seed", 3}, {"strength", 1.5e6}, {"strain_at_strength", 0.02}, {"behaviour", "plateau"}};
+  const json good = {{"seed", 3}, {"strength", 1.5e6}, {"strain_at_strength", 0.02}, {"behaviour", "agglomerate"},
+                     {"quasi_static", true}, {"relative_density", 0.63}, {"packing", {{"fraction", 0.61}}}};
   EXPECT_EQ(powdem::io::check_result(good), "");
   json bad = good;
   bad.erase("strength");
   EXPECT_EQ(powdem::io::check_result(bad), "/strength: required field is missing (required)");
+  bad = good;
+  bad["strength"] = nullptr;  // a NaN strength serialises as null: never stored as a strength
+  EXPECT_EQ(powdem::io::check_result(bad), "/strength: must be of type number, got null");
 }
 
 }  // namespace
