@@ -26,3 +26,10 @@ if(TARGET powdem_scene)
   target_compile_definitions(test_spec_parse PRIVATE POWDEM_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/schemas")
   gtest_discover_tests(test_spec_parse)
 endif()
+
+# Scene geometry: near pairs and lens volumes (common/scene/src/geometry.cpp).
+if(TARGET powdem_scene)
+  add_executable(test_geometry test_geometry.cpp)
+  target_link_libraries(test_geometry PRIVATE powdem_scene GTest::gtest_main powdem_options powdem_warnings)
+  gtest_discover_tests(test_geometry)
+endif()
