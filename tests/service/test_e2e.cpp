@@ -164,6 +164,25 @@ TEST(EndToEnd, BadSpecReachingAWorkerIsAFailureWithItsMessage) {
   EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE strength IS NOT NULL"), 0);
 }
 
+TEST(EndToEnd, NumericalGuardIsAFailureWithItsMessage) {
+  Pool pool;
+  pool.add_worker("w");
+  json s = spec(2);
+  s["numerics"]["max_overlap"] = 1e-9;  // trips the overlap guard at the first step
+  const long long job = pool.submit(s);
+  const Output w = pool.client({"wait", std::to_string(job), "--timeout", "60"});
+  EXPECT_EQ(w.code, 6) << w.err;
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE state='failed' AND strength IS NULL"), 2);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT attempts FROM replicas WHERE idx=0"), 1);  // deterministic: not retried
+  const std::string error = query_text(pool.co.db, "SELECT error FROM replicas WHERE idx=0");
+  EXPECT_NE(error.find("exceeds the guard"), std::string::npos) << error;
+  const Output r = pool.client({"results", std::to_string(job)});
+  EXPECT_NE(r.out.find("exceeds the guard"), std::string::npos) << r.out;
+  EXPECT_EQ(pool.client({"weibull", std::to_string(job)}).code, 8);
+}
+
+TEST(EndToEnd, WorkerHelp) { EXPECT_EQ(run({POWDEM_WORKER_PATH, "--help"}).code, 0); }
+
 TEST(EndToEnd, PowdemRunLocalPool) {
   TempDir dir;
   const auto spec_file = dir.write("spec.json", spec(3).dump());
