@@ -181,6 +181,30 @@ TEST(EndToEnd, NumericalGuardIsAFailureWithItsMessage) {
   EXPECT_EQ(pool.client({"weibull", std::to_string(job)}).code, 8);
 }
 
+TEST(EndToEnd, DozensOfSmallJobsFromSeveralClients) {
+  Pool pool;
+  pool.add_worker("a");
+  pool.add_worker("b");
+  json tiny = spec(1);
+  tiny["particles"] = 100;
+  tiny["sample"]["packing_particles"] = 1000;
+  const auto file = pool.dir.write("tiny.json", tiny.dump());
+  constexpr int kClients = 4, kJobsEach = 6;
+  std::vector<std::thread> clients;
+  std::atomic<int> ok{0};
+  for (int c = 0; c < kClients; ++c)
+    clients.emplace_back([&] {
+      for (int j = 0; j < kJobsEach; ++j)
+        if (pool.client({"submit", file}).code == 0) ++ok;
+    });
+  for (auto& t : clients) t.join();
+  EXPECT_EQ(ok, kClients * kJobsEach);
+  ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM jobs WHERE state='done'", kClients * kJobsEach, 240)) << pool.logs();
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM finished_replicas"), kClients * kJobsEach);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM curves"), kClients * kJobsEach);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(DISTINCT worker) FROM replicas"), 2);
+}
+
 TEST(EndToEnd, WorkerHelp) { EXPECT_EQ(run({POWDEM_WORKER_PATH, "--help"}).code, 0); }
 
 TEST(EndToEnd, PowdemRunLocalPool) {
