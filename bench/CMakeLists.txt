@@ -1,2 +1,6 @@
+# Benchmarks (not tests): speed figures go to docs/BENCHMARKS.md with their commands.
+add_executable(powdem-bench bench_main.cpp)
+target_link_libraries(powdem-bench PRIVATE powdem_io CLI11::CLI11 powdem_options powdem_warnings)
+
 add_executable(powdem-packing-probe packing_probe.cpp)
 target_link_libraries(powdem-packing-probe PRIVATE powdem_scene powdem_options powdem_warnings)

@@ -29,6 +29,9 @@ void System::Impl::pair_forces() {
   const SolidBridge bridge{E, nu, mat.f_N, mat.f_T, mat.a_star, mat.sigma_b};
   const double beta = mat.damping;
   const double h_dt = hist_dt;
+  // Mindlin over Hertz stiffness is the constant 8 G* a / (2 E* a): the tangential damping
+  // coefficient follows from the normal one without another square root.
+  const double ct_over_cn = std::sqrt(8.0 * mindlin.G_star / (2.0 * normal.E_star));
   const std::size_t np = pi.size();
   const int nth = omp_get_max_threads();
   std::vector<Worst> worst(nth);
@@ -60,7 +63,7 @@ void System::Impl::pair_forces() {
         continue;
       }
       const double d = std::sqrt(d2);
-      const Vec3 n = dx / d;                      // from i to j
+      const Vec3 n = dx * (1.0 / d);              // from i to j
       const double h = rsum - d;                  // overlap
       const double R = ri * rj / rsum;            // R*
       const double m_star = M[i] * M[j] / (M[i] + M[j]);
@@ -89,13 +92,13 @@ void System::Impl::pair_forces() {
         // Adhesive (or purely repulsive) Hertz contact, Eq. 1-3.
         const NormalResult nr = normal(h, R);
         N = nr.N;
-        if (beta > 0.0) N += damping_coefficient(beta, m_star, nr.k) * vn;
+        const double c_n = beta > 0.0 ? damping_coefficient(beta, m_star, nr.k) : 0.0;
+        N += c_n * vn;
         if constexpr (Fric) {
           Vec3& Tk = tang[k];
           rotate_history(Tk, n, spin_dt);
           mindlin(Tk, vt, h_dt, nr.a, nr.N_rep);
-          T = Tk;
-          if (beta > 0.0) T -= damping_coefficient(beta, m_star, mindlin.stiffness(nr.a)) * vt;
+          T = Tk - (c_n * ct_over_cn) * vt;
         }
       } else if constexpr (Bond) {
         if (state == BondState::Intact) {

@@ -1,5 +1,6 @@
 #include "powdem/io/packing_cache.hpp"
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <stdexcept>
@@ -55,15 +56,17 @@ scene::Packing load_or_make_packing(const scene::PackingSpec& spec, const std::s
   f.r = p.r;
   for (std::size_t i = 0; i < p.x.size(); ++i) f.id.push_back(i);
   auto num = [](double v) { char b[64]; std::snprintf(b, sizeof b, "%.17g", v); return std::string(b); };
-  f.meta = {{"kind", "periodic-packing"}, {"units", "unit-mean-diameter"}, {"key", scene::packing_key(spec)},
+  f.meta = {{"kind", "periodic-packing"}, {"scale", "unit-mean-diameter"}, {"key", scene::packing_key(spec)},
             {"L", num(p.L)}, {"fraction", num(p.fraction)}, {"coordination", num(p.coordination)},
             {"max_overlap", num(p.max_overlap)}, {"steps", std::to_string(p.steps)}, {"seconds", num(p.seconds)}};
   const std::string tmp = path + ".tmp." + std::to_string(::getpid());
   try {
     save_sample(tmp, f);
     fs::rename(tmp, path);
-  } catch (const std::exception&) {
-    fs::remove(tmp, ec);  // a read-only cache is not an error: the packing is in memory
+  } catch (const std::exception& e) {
+    // A read-only cache is not an error (the packing is in memory), but say so.
+    std::fprintf(stderr, "powdem: packing not cached: %s\n", e.what());
+    fs::remove(tmp, ec);
   }
   return p;
 }

@@ -36,6 +36,41 @@ analysis::FragmentStats final_fragments(const dem::System& sys, bool bonded) {
 
 }  // namespace
 
+dem::System make_crush_system(const CrushSpec& spec, const Sample& s, CrushSetup& setup) {
+  const Numerics& num = spec.numerics;
+  const bool aggregate = spec.bond_state == BondState::Aggregate;
+  const std::size_t N = s.x.size();
+  setup.sample_radius = sample_radius(s);
+  const double d_mean = mean_diameter(s);
+  // Only the physics the spec enables is compiled into the inner loop.
+  const dem::Physics ph{spec.material.gamma > 0.0, spec.material.mu > 0.0, aggregate, num.rotations || aggregate};
+  auto parts = dem::Particles::spheres(s.x, s.r, spec.material.density, num.mass_scaling);
+  dem::Domain dom;
+  dom.lo = Vec3::Constant(-4.0 * setup.sample_radius);
+  dom.hi = Vec3::Constant(4.0 * setup.sample_radius);
+  dem::Guards guards;
+  guards.max_overlap = num.max_overlap;
+  dem::System sys(std::move(parts), dom, engine_material(spec.material, num.damping), ph, num.skin * d_mean, guards);
+  double z_lo = 0.0, z_hi = 0.0;
+  for (std::size_t i = 0; i < N; ++i) {
+    z_lo = std::min(z_lo, s.x[i].z() - s.r[i]);
+    z_hi = std::max(z_hi, s.x[i].z() + s.r[i]);
+  }
+  setup.sample_height = z_hi - z_lo;
+  dem::Platen bottom, top;
+  bottom.point = Vec3(0, 0, z_lo);
+  bottom.normal = Vec3::UnitZ();
+  top.point = Vec3(0, 0, z_hi);
+  top.normal = -Vec3::UnitZ();
+  sys.add_platen(bottom);
+  sys.add_platen(top);
+  if (aggregate) setup.bonds = sys.bond_touching_pairs(0.0);
+  setup.contact_time = sys.contact_time();
+  setup.time_step = num.dt_safety * setup.contact_time;
+  sys.set_time_step(setup.time_step);
+  return sys;
+}
+
 CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const CrushObserver& observer) {
   const auto t0 = Clock::now();
   const Numerics& num = spec.numerics;
@@ -48,35 +83,12 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   out.sample_radius = sample_radius(s);
   const double d_mean = mean_diameter(s);
 
-  // Only the physics the spec enables is compiled into the inner loop.
-  const dem::Physics ph{spec.material.gamma > 0.0, spec.material.mu > 0.0, aggregate, num.rotations || aggregate};
-  auto parts = dem::Particles::spheres(s.x, s.r, spec.material.density, num.mass_scaling);
-  dem::Domain dom;
-  dom.lo = Vec3::Constant(-4.0 * out.sample_radius);
-  dom.hi = Vec3::Constant(4.0 * out.sample_radius);
-  dem::Guards guards;
-  guards.max_overlap = num.max_overlap;
-  dem::System sys(std::move(parts), dom, engine_material(spec.material, num.damping), ph, num.skin * d_mean, guards);
-
-  // Platens touching the poles.
-  double z_lo = 0.0, z_hi = 0.0;
-  for (std::size_t i = 0; i < N; ++i) {
-    z_lo = std::min(z_lo, s.x[i].z() - s.r[i]);
-    z_hi = std::max(z_hi, s.x[i].z() + s.r[i]);
-  }
-  out.sample_height = z_hi - z_lo;
-  dem::Platen bottom, top;
-  bottom.point = Vec3(0, 0, z_lo);
-  bottom.normal = Vec3::UnitZ();
-  top.point = Vec3(0, 0, z_hi);
-  top.normal = -Vec3::UnitZ();
-  sys.add_platen(bottom);
-  sys.add_platen(top);
-  if (aggregate) out.bonds = sys.bond_touching_pairs(0.0);
-
-  out.contact_time = sys.contact_time();
-  out.time_step = num.dt_safety * out.contact_time;
-  sys.set_time_step(out.time_step);
+  CrushSetup setup;
+  dem::System sys = make_crush_system(spec, s, setup);
+  out.sample_height = setup.sample_height;
+  out.bonds = setup.bonds;
+  out.contact_time = setup.contact_time;
+  out.time_step = setup.time_step;
   sys.evaluate();
   out.coordination = mean_coordination(sys);
   if (!aggregate && spec.material.gamma > 0.0) {

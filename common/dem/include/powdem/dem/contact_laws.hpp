@@ -46,18 +46,13 @@ struct HertzDMT {
 // Rotate a history vector lying in the old tangent plane into the plane normal to n,
 // keeping its length, then turn it with the pair's mean spin about n over dt. This keeps
 // the tangential spring objective: a rigidly rotating pair develops no spurious force.
-inline void rotate_history(Vec3& s, const Vec3& n, double spin_dt) {
+[[gnu::always_inline]] inline void rotate_history(Vec3& s, const Vec3& n, double spin_dt) {
   const double len2 = s.squaredNorm();
   if (len2 == 0.0) return;
-  s -= s.dot(n) * n;
-  const double l2 = s.squaredNorm();
-  if (l2 > 0.0) s *= std::sqrt(len2 / l2);
-  if (spin_dt != 0.0) {
-    const double l = std::sqrt(s.squaredNorm());
-    s += spin_dt * n.cross(s);
-    const double l_new = std::sqrt(s.squaredNorm());
-    if (l_new > 0.0) s *= l / l_new;
-  }
+  Vec3 t = s - s.dot(n) * n;       // into the new tangent plane ...
+  t += spin_dt * n.cross(t);       // ... turned with the pair's spin about n
+  const double l2 = t.squaredNorm();
+  s = l2 > 0.0 ? Vec3(t * std::sqrt(len2 / l2)) : Vec3::Zero();  // same length
 }
 
 // Hertz-Mindlin tangential law in sticking, Eq. (3): incremental stiffness k_t = 8 G* a,

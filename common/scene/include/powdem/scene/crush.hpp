@@ -62,6 +62,16 @@ struct CrushResult {
   Preparation preparation;
 };
 
+// The crushing set-up of a prepared sample: the System with only the physics the spec
+// enables, two platens touching the poles (0: bottom, 1: top), bridges on every touching
+// pair for aggregates, and the time step. Used by crush() and by the benchmarks.
+struct CrushSetup {
+  double sample_radius = 0.0, sample_height = 0.0;
+  double contact_time = 0.0, time_step = 0.0;
+  std::size_t bonds = 0;
+};
+dem::System make_crush_system(const CrushSpec& spec, const Sample& prepared, CrushSetup& setup);
+
 // Crushes a prepared sample (positions in metres, as from prepare_agglomerate/aggregate).
 CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const CrushObserver& observer = {});
 

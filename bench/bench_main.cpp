@@ -1,0 +1,93 @@
+// powdem-bench: particle-steps per second of the engine on the standard scenes of issue 2,
+// a 5000-particle DMT agglomerate (2R = 100 nm, mu = 0.5) squeezed between platens, and
+// the same sample as a bonded aggregate. Prints one JSON object with --json.
+//
+//   powdem-bench --scene agglomerate|aggregate|repulsive --threads N --steps K
+//                [--sample FILE] [--export FILE] [--particles 5000] [--json]
+//
+// --sample crushes the particles of an "x y z r" file (metres) instead of cutting one from
+// the cached packing, so the very same particles can be run in another code; --export
+// writes the prepared sample in that format. "repulsive" is the same sample with adhesion
+// and friction switched off (Hertz only): the cost of the physics a scene does not enable.
+#include <chrono>
+#include <cstdio>
+#include <string>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <omp.h>
+#include "powdem/io/packing_cache.hpp"
+#include "powdem/io/xyzr.hpp"
+#include "powdem/scene/crush.hpp"
+
+using namespace powdem;
+
+int main(int argc, char** argv) {
+  CLI::App app{"powdem-bench: engine speed on the standard crushing scenes"};
+  std::string scene_name = "agglomerate", sample_file, export_file;
+  int threads = 1, particles = 5000, packing_particles = 20000;
+  long long steps = 2000;
+  bool as_json = false;
+  app.add_option("--scene", scene_name, "agglomerate, aggregate or repulsive")
+      ->check(CLI::IsMember({"agglomerate", "aggregate", "repulsive"}))->capture_default_str();
+  app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--steps", steps, "timed steps")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--particles", particles, "sample size when cut from the packing")->capture_default_str();
+  app.add_option("--packing-particles", packing_particles, "packing the sample is cut from")->capture_default_str();
+  app.add_option("--sample", sample_file, "x y z r file (m) to run instead")->check(CLI::ExistingFile);
+  app.add_option("--export", export_file, "write the prepared sample as x y z r (m)");
+  app.add_flag("--json", as_json, "print one JSON object");
+  CLI11_PARSE(app, argc, argv);
+
+  omp_set_num_threads(threads);
+  scene::CrushSpec spec;
+  spec.diameter = 100e-9;
+  spec.particles = particles;
+  spec.seed = 1;
+  spec.bond_state = scene_name == "aggregate" ? scene::BondState::Aggregate : scene::BondState::Agglomerate;
+  if (scene_name == "repulsive") { spec.material.gamma = 0.0; spec.material.mu = 0.0; spec.numerics.rotations = false; }
+
+  scene::Sample raw;
+  try {
+    if (!sample_file.empty()) {
+      const auto d = io::read_xyzr(sample_file);
+      raw = {d.x, d.r};
+    } else {
+      scene::PackingSpec ps;
+      ps.particles = packing_particles;
+      raw = scene::cut_sample(io::load_or_make_packing(ps, {}), particles, spec.seed, spec.diameter);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "powdem-bench: %s\n", e.what());
+    return 1;
+  }
+  const auto prep = spec.bond_state == scene::BondState::Aggregate ? scene::prepare_aggregate(raw, spec.material)
+                                                                    : scene::prepare_agglomerate(raw, spec.material, spec.numerics);
+  if (!export_file.empty()) io::write_xyzr(export_file, prep.sample.x, prep.sample.r, "powdem-bench sample (m): x y z r");
+
+  scene::CrushSetup setup;
+  dem::System sys = scene::make_crush_system(spec, prep.sample, setup);
+  // Squeeze at the default crushing speed (numerics.loading_rate), as in a crushing run.
+  const double v = 0.5 * spec.numerics.loading_rate / setup.contact_time * setup.sample_height;
+  sys.platens()[0].velocity = dem::Vec3(0, 0, v);
+  sys.platens()[1].velocity = dem::Vec3(0, 0, -v);
+  const long long rebuilds0 = sys.rebuild_count();
+  double wall = 0.0;
+  try {
+    sys.run(50);  // warm-up: first neighbour build, caches
+    const auto t0 = std::chrono::steady_clock::now();
+    sys.run(steps);
+    wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "powdem-bench: run failed: %s\n", e.what());
+    return 1;
+  }
+  const std::size_t n = sys.particles().size();
+  nlohmann::json j = {{"scene", scene_name}, {"particles", n}, {"steps", steps}, {"threads", threads},
+                      {"wall_seconds", wall}, {"particle_steps_per_second", double(n) * double(steps) / wall},
+                      {"pairs", sys.pair_count()}, {"rebuilds", sys.rebuild_count() - rebuilds0},
+                      {"bonds", setup.bonds}, {"breaks", sys.break_log().size()}, {"time_step", setup.time_step}};
+  if (as_json) std::printf("%s\n", j.dump().c_str());
+  else std::printf("%s: %zu particles x %lld steps, %d threads: %.3f s, %.3g particle-steps/s\n", scene_name.c_str(), n, steps,
+                   threads, wall, double(n) * double(steps) / wall);
+  return 0;
+}
