@@ -85,7 +85,8 @@ std::string explain(const json& schema, const json& value, const std::string& po
       if (!props.contains(key)) {
         if (schema.value("additionalProperties", true) == false) {
           std::string allowed;
-          for (const auto& [k, unused] : props.items()) allowed += (allowed.empty() ? "" : ", ") + k;
+          for (const auto& [k, unused] : props.items()) if (!allowed.empty()) allowed += ", ";
+            allowed += k;
           return pointer + "/" + key + ": unknown field (additionalProperties false; allowed: " + allowed + ")";
         }
         continue;
@@ -104,7 +105,8 @@ std::string context_pointer(const std::vector<std::string>& context) {
     std::string part = c;
     if (part.size() >= 2 && part.front() == '[' && part.back() == ']') part = part.substr(1, part.size() - 2);
     if (part.size() >= 2 && part.front() == '"' && part.back() == '"') part = part.substr(1, part.size() - 2);
-    out += "/" + part;
+    out += '/';
+    out += part;
   }
   return out;
 }
@@ -169,14 +171,14 @@ void check_job_spec(const nlohmann::json& spec) {
   const long long particles = spec.value("particles", 500LL);
   const long long packing = sample.value("packing_particles", 20000LL);
   if (!sample.contains("sample_file") && particles > packing)
-    throw SpecError("/particles: must be <= /sample/packing_particles (" + std::to_string(packing) + "), got " +
+    throw SpecError(std::string("/particles: must be <= /sample/packing_particles (") + std::to_string(packing) + "), got " +
                     std::to_string(particles));
   const auto crush = spec.value("crush", json::object());
   const double strain_max = crush.value("strain_max", 0.2);
   const auto snaps = crush.value("snapshot_strains", json::array());
   for (std::size_t i = 0; i < snaps.size(); ++i)
     if (snaps[i].get<double>() > strain_max)
-      throw SpecError("/crush/snapshot_strains/" + std::to_string(i) + ": must be <= /crush/strain_max (" +
+      throw SpecError(std::string("/crush/snapshot_strains/") + std::to_string(i) + ": must be <= /crush/strain_max (" +
                       fmt_number(strain_max) + "), got " + snaps[i].dump());
 }
 
