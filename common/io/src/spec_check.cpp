@@ -85,8 +85,10 @@ std::string explain(const json& schema, const json& value, const std::string& po
       if (!props.contains(key)) {
         if (schema.value("additionalProperties", true) == false) {
           std::string allowed;
-          for (const auto& [k, unused] : props.items()) if (!allowed.empty()) allowed += ", ";
+          for (const auto& [k, unused] : props.items()) {
+            if (!allowed.empty()) allowed += ", ";
             allowed += k;
+          }
           return pointer + "/" + key + ": unknown field (additionalProperties false; allowed: " + allowed + ")";
         }
         continue;
