@@ -1,0 +1,29 @@
+#pragma once
+// Shared pieces of the regression tier: the one 4000-particle packing every test cuts its
+// samples from (cached under the build tree, the same entry run_replica uses through
+// $POWDEM_CACHE), the base crushing spec, and a one-line summary for the logs.
+#include <string>
+#include "powdem/scene/crush.hpp"
+#include "powdem/scene/packing.hpp"
+
+namespace powdem::regression {
+
+inline constexpr int kPackingParticles = 4000;
+inline constexpr std::uint64_t kSeed = 3;  // the replica seed of the measured numbers
+
+// The test packing spec: the defaults of PackingSpec (seed 1, friction 0.003) at 4000.
+scene::PackingSpec packing_spec();
+// Loaded from (or made into) the test cache, once per process.
+const scene::Packing& packing();
+std::string cache_dir();
+
+// 500 particles, seed kSeed, MODEL.md defaults, from the test packing.
+scene::CrushSpec crush_spec(scene::BondState state, double diameter);
+
+// Mean stress of the last `fraction` of the curve.
+double end_stress(const scene::CrushResult& r, double fraction = 0.05);
+// "name: strength ... at ..., max ..., behaviour ..., ..." (printed by the tests: the
+// measured numbers of docs/CRUSHING.md come from these lines).
+std::string summary(const std::string& name, const scene::CrushResult& r);
+
+}  // namespace powdem::regression
