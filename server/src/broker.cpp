@@ -81,6 +81,12 @@ Broker::Worker& Broker::touch(const std::string& peer, const json& body) {
     w.threads = body.value("threads", 0);
   }
   if (fresh) spdlog::info("worker {} connected ({} threads on {})", w.name, w.threads, w.host);
+  // The lease in the store follows liveness, written at most twice per expiry period.
+  const double now = clock_();
+  if (w.replica && now - w.lease_written > 0.5 * options_.heartbeat_s * options_.liveness) {
+    store_.renew_lease(*w.replica, w.expiry);
+    w.lease_written = now;
+  }
   return w;
 }
 
@@ -196,6 +202,7 @@ void Broker::dispatch() {
     store_.mark_running(next->replica, w.name, now, now + options_.heartbeat_s * options_.liveness);
     w.replica = next->replica;
     w.job = next->job;
+    w.lease_written = now;
     last_job_ = next->job;
     send(peer, Command::Work, std::to_string(next->job),
          {{"replica", next->replica}, {"index", next->index}, {"job_seed", next->spec.at("seed")},

@@ -51,6 +51,7 @@ class Broker {
     std::optional<long long> replica;
     long long job = 0;
     double strain = 0, strain_max = 0;
+    double lease_written = 0;  // when its replica's lease was last renewed in the store
   };
 
   void on_message(const std::string& peer, const proto::Envelope& envelope);

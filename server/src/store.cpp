@@ -89,6 +89,12 @@ void Store::mark_running(long long replica, const std::string& worker, double no
   t.commit();
 }
 
+void Store::renew_lease(long long replica, double expires) {
+  Transaction t(db_);
+  db_.prepare("UPDATE replicas SET lease_expires=?2 WHERE id=?1 AND state='running'").bind(1, replica).bind(2, expires).run();
+  t.commit();
+}
+
 bool Store::adopt(long long replica, const std::string& worker, double now) {
   Transaction t(db_);
   db_.prepare("UPDATE replicas SET state='running', worker=?2 WHERE id=?1 AND state='queued'")

@@ -29,6 +29,8 @@ class Store {
   // Next queued replica, round robin over jobs: the first job after `after_job` that has one.
   std::optional<Assignment> next_queued(long long after_job);
   void mark_running(long long replica, const std::string& worker, double now, double lease_expires);
+  // The holder is alive: its lease runs until `expires`.
+  void renew_lease(long long replica, double expires);
   // A worker that comes back (coordinator restart) says it still computes `replica`.
   bool adopt(long long replica, const std::string& worker, double now);
 
