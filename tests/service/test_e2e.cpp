@@ -205,6 +205,37 @@ TEST(EndToEnd, DozensOfSmallJobsFromSeveralClients) {
   EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(DISTINCT worker) FROM replicas"), 2);
 }
 
+TEST(EndToEnd, RealWorkerWithWrongKeyIsNeverGivenWork) {
+  TempDir dir;
+  for (const char* name : {"server", "good", "rogue"}) ASSERT_EQ(run({POWDEM_PATH, "keygen", dir.file(name)}).code, 0);
+  dir.write("authorized", read_file(dir.file("good.pub")));
+  Coordinator co(dir, {"--heartbeat-ms", kBeat, "--curve-key", dir.file("server.key"), "--authorized",
+                       dir.file("authorized")});
+  auto worker = [&](const std::string& name, const std::string& key) {
+    return Process({POWDEM_WORKER_PATH, "--connect", co.endpoint, "--heartbeat-ms", kBeat, "--name", name, "--key",
+                    dir.file(key + ".key"), "--server-key", dir.file("server.pub")},
+                   dir.file(name + ".log"), {{"POWDEM_CACHE", dir.file("cache")}});
+  };
+  const std::vector<std::string> curve = {"--key", dir.file("good.key"), "--server-key", dir.file("server.pub")};
+  auto client = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), curve.begin(), curve.end());
+    args.insert(args.begin(), {POWDEM_PATH, "--server", co.endpoint});
+    return run(args);
+  };
+  Process rogue = worker("rogue", "rogue");
+  const Output s = client({"submit", dir.write("spec.json", spec(2).dump()), "--json"});
+  ASSERT_EQ(s.code, 0) << s.err;
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM replicas WHERE state='queued'"), 2);
+  EXPECT_EQ(json::parse(client({"workers", "--json"}).out).size(), 0u);
+  Process good = worker("good", "good");
+  const Output w = client({"wait", "1", "--timeout", "120"});
+  EXPECT_EQ(w.code, 0) << w.err;
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM replicas WHERE worker='good' AND state='done'"), 2);
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM workers WHERE name='rogue'"), 0);
+  EXPECT_NE(read_file(co.log).find("zap: rejected"), std::string::npos);
+}
+
 TEST(EndToEnd, WorkerHelp) { EXPECT_EQ(run({POWDEM_WORKER_PATH, "--help"}).code, 0); }
 
 TEST(EndToEnd, PowdemRunLocalPool) {
