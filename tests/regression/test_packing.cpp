@@ -92,6 +92,10 @@ TEST(Packing, CacheRoundTripIsExact) {
 
 TEST(Packing, CachedTestPackingEqualsAFreshOne) {
   // Guards against a cache entry left by an older generator with the same key.
+  // The key (packing_key) has no engine version: a change of the engine's arithmetic makes
+  // old entries stale under the same name. If this fails after an engine change, delete
+  // the test cache (and tell whoever owns packing_key: workers' caches are stale too).
   const auto fresh = scene::make_packing(regression::packing_spec());
+  SCOPED_TRACE("stale packing cache? delete " + regression::cache_dir());
   expect_identical(packing(), fresh);
 }
