@@ -54,6 +54,9 @@ Finished compute(const proto::Envelope& work, int threads, std::atomic<bool>& ca
   } catch (const std::exception& e) {
     f.body["kind"] = cancel ? "cancelled" : "run";
     f.body["error"] = e.what();
+  } catch (...) {
+    f.body["kind"] = "run";
+    f.body["error"] = "unknown exception in run_replica";
   }
   return f;
 }
