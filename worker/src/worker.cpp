@@ -99,7 +99,13 @@ void Worker::start(const proto::Envelope& work) {
   steps_ = 0;
   busy_ = true;
   compute_ = std::thread([this, work] {
-    Finished f = compute(work, options_.threads, cancel_, strain_, strain_max_, steps_);
+    Finished f;
+    try {
+      f = compute(work, options_.threads, cancel_, strain_, strain_max_, steps_);
+    } catch (const std::exception& e) {  // a WORK message without its fields
+      f.replica = work.body.value("replica", 0LL);
+      f.body = {{"replica", f.replica}, {"kind", "spec"}, {"error", std::string("bad WORK message: ") + e.what()}};
+    }
     std::lock_guard lock(mutex_);
     finished_ = std::move(f);
   });
