@@ -97,3 +97,16 @@ TEST(SpecParse, NormalisedExamplesRoundTripAndStayValid) {
 }
 
 }  // namespace
+
+namespace {
+TEST(SpecParse, EveryPresetExpandsToAValidSpec) {
+  for (const char* preset : {"default", "fast", "reference"}) {
+    SCOPED_TRACE(preset);
+    json j = base();
+    j["numerics"] = {{"preset", preset}};
+    const json full = io::crush_spec_to_json(io::parse_crush_spec(j));
+    EXPECT_NO_THROW(io::check_job_spec(full));
+    EXPECT_EQ(full["numerics"]["preset"], preset);
+  }
+}
+}  // namespace
