@@ -236,6 +236,30 @@ TEST(EndToEnd, RealWorkerWithWrongKeyIsNeverGivenWork) {
   EXPECT_NE(read_file(co.log).find("zap: rejected"), std::string::npos);
 }
 
+TEST(EndToEnd, ResultsDoNotDependOnWhichWorkerRanAReplica) {
+  Pool pool;
+  pool.add_worker("a");
+  pool.add_worker("b");
+  const long long first = pool.submit(spec(3));
+  const long long second = pool.submit(spec(3));  // same spec, same job seed
+  for (long long job : {first, second})
+    ASSERT_EQ(pool.client({"wait", std::to_string(job), "--timeout", "240"}).code, 0) << pool.logs();
+  // Round robin interleaves the two jobs over both workers, so the same index ran on
+  // different workers at different times; seeds and strengths must still agree.
+  const json a = json::parse(pool.client({"results", std::to_string(first), "--json"}).out);
+  const json b = json::parse(pool.client({"results", std::to_string(second), "--json"}).out);
+  ASSERT_EQ(a.size(), 3u);
+  ASSERT_EQ(b.size(), 3u);
+  int other_worker = 0;
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(a[i]["seed"], b[i]["seed"]);
+    EXPECT_EQ(a[i]["strength"], b[i]["strength"]) << "replica " << i;
+    other_worker += a[i]["worker"] != b[i]["worker"];
+  }
+  EXPECT_NE(a[0]["seed"], a[1]["seed"]);
+  std::printf("[ info ] %d of 3 replica pairs ran on different workers\n", other_worker);
+}
+
 TEST(EndToEnd, WorkerHelp) { EXPECT_EQ(run({POWDEM_WORKER_PATH, "--help"}).code, 0); }
 
 TEST(EndToEnd, PowdemRunLocalPool) {
