@@ -60,8 +60,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "powdem-bench: %s\n", e.what());
     return 1;
   }
-  const auto prep = spec.bond_state == scene::BondState::Aggregate ? scene::prepare_aggregate(raw, spec.material)
-                                                                    : scene::prepare_agglomerate(raw, spec.material, spec.numerics);
+  // A --sample file is taken as prepared (e.g. one written by --export).
+  const bool fresh = sample_file.empty();
+  scene::Preparation prep;
+  if (spec.bond_state == scene::BondState::Aggregate) {
+    if (fresh) prep = scene::prepare_aggregate(raw, spec.material);
+    else prep.sample = raw;
+  } else {
+    prep = scene::prepare_agglomerate(raw, spec.material, spec.numerics, fresh);
+  }
   if (!export_file.empty()) io::write_xyzr(export_file, prep.sample.x, prep.sample.r, "powdem-bench sample (m): x y z r");
 
   scene::CrushSetup setup;

@@ -32,6 +32,7 @@ void System::Impl::pair_forces() {
   // Mindlin over Hertz stiffness is the constant 8 G* a / (2 E* a): the tangential damping
   // coefficient follows from the normal one without another square root.
   const double ct_over_cn = std::sqrt(8.0 * mindlin.G_star / (2.0 * normal.E_star));
+  const double bond_ct_over_cn = std::sqrt(bridge.cT / bridge.cN);  // k_T / k_N is constant too
   const std::size_t np = pi.size();
   const int nth = omp_get_max_threads();
   std::vector<Worst> worst(nth);
@@ -45,6 +46,7 @@ void System::Impl::pair_forces() {
 
 #pragma omp parallel num_threads(nth)
   {
+    flush_denormals();
     const int tid = omp_get_thread_num();
     Worst my;
 #pragma omp for schedule(static)
@@ -122,13 +124,14 @@ void System::Impl::pair_forces() {
             MT = -bridge.k_bend(R) * thT;
             Mi = MN * n + MT;
           }
-          const BreakMode mode = bridge.check(N, std::sqrt(T.squaredNorm()), MN, std::sqrt(MT.squaredNorm()), R);
+          const BreakMode mode = bridge.check_squared(N, T.squaredNorm(), MN, MT.squaredNorm(), R);
           if (mode != BreakMode::None) {
             pending[tid].push_back({k, mode});
             N = 0.0; T.setZero(); Mi.setZero();
           } else if (beta > 0.0) {
-            N += damping_coefficient(beta, m_star, kN) * vn;
-            T -= damping_coefficient(beta, m_star, kT) * vt;
+            const double c_n = damping_coefficient(beta, m_star, kN);
+            N += c_n * vn;
+            T -= (c_n * bond_ct_over_cn) * vt;
           }
         } else {
           // Broken bridge, Eq. 8: contact only back at the break distance; bonded normal
@@ -223,7 +226,10 @@ void System::Impl::platen_forces() {
     auto& Tq = plat_t[q];
     auto& on = plat_touch[q];
     double worst = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : worst)
+#pragma omp parallel reduction(max : worst)
+    {
+    flush_denormals();
+#pragma omp for schedule(static)
     for (std::size_t i = 0; i < N; ++i) {
       const double s = (p.x[i] - pl.point).dot(pl.normal);
       const double h = p.r[i] - s;
@@ -251,6 +257,7 @@ void System::Impl::platen_forces() {
       }
       F[i] = -Nf * n + T;
       Tq[i] = rot ? Vec3(arm * n.cross(T)) : Vec3::Zero();
+    }
     }
     if (worst > guards.max_overlap) {
       std::ostringstream os;

@@ -103,6 +103,7 @@ std::size_t System::bond_touching_pairs(double gap_tol) {
 
 void System::step() {
   auto& s = *impl_;
+  flush_denormals();
   if (!(s.dt > 0.0)) throw std::logic_error("time step not set");
   const std::size_t N = s.p.size();
   if (s.need_build) {  // forces at the initial state; histories do not advance
@@ -116,12 +117,16 @@ void System::step() {
   const bool rot = s.phys.rotation;
   Particles& p = s.p;
   double max_d2 = 0.0;
-#pragma omp parallel for schedule(static) reduction(max : max_d2)
-  for (std::size_t i = 0; i < N; ++i) {
-    p.v[i] += half * p.inv_m[i] * p.f[i];
-    if (rot) p.w[i] += half * p.inv_I[i] * p.t[i];
-    p.x[i] += dt * p.v[i];
-    max_d2 = std::max(max_d2, (p.x[i] - s.x_ref[i]).squaredNorm());
+#pragma omp parallel reduction(max : max_d2)
+  {
+    flush_denormals();
+#pragma omp for schedule(static)
+    for (std::size_t i = 0; i < N; ++i) {
+      p.v[i] += half * p.inv_m[i] * p.f[i];
+      if (rot) p.w[i] += half * p.inv_I[i] * p.t[i];
+      p.x[i] += dt * p.v[i];
+      max_d2 = std::max(max_d2, (p.x[i] - s.x_ref[i]).squaredNorm());
+    }
   }
   for (auto& pl : s.platens) pl.point += dt * pl.velocity;
   ++s.nstep;
@@ -141,7 +146,10 @@ void System::Impl::gather(bool kick) {
   const auto nplat = s.platens.size();
   std::size_t first_bad = std::numeric_limits<std::size_t>::max();
   const bool check_dom = s.guards.check_domain;
-#pragma omp parallel for schedule(static) reduction(min : first_bad)
+#pragma omp parallel reduction(min : first_bad)
+  {
+  flush_denormals();
+#pragma omp for schedule(static)
   for (std::size_t i = 0; i < N; ++i) {
     Vec3 F = Vec3::Zero(), T = Vec3::Zero();
     for (std::uint32_t e = s.csr_start[i]; e < s.csr_start[i + 1]; ++e) {
@@ -168,6 +176,7 @@ void System::Impl::gather(bool kick) {
     }
     const double probe = p.x[i].sum() + p.v[i].sum() + p.w[i].sum();
     if (!std::isfinite(probe) || (check_dom && !s.dom.inside(p.x[i]))) first_bad = std::min(first_bad, i);
+  }
   }
   if (first_bad != std::numeric_limits<std::size_t>::max()) {
     const std::size_t i = first_bad;

@@ -132,7 +132,7 @@ ReplicaOutput run_replica(const json& spec_json, const ReplicaOptions& options, 
       for (const auto& x : s.x) c += x;
       c /= double(s.x.size());
       for (auto& x : s.x) x -= c;
-      r = scene::crush_particles(spec, s, obs);
+      r = scene::crush_particles(spec, s, obs, /*prepare=*/false);  // as exported: already prepared
     } else {
       scene::PackingSpec ps;
       ps.particles = spec.sample.packing_particles;

@@ -200,11 +200,15 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   return out;
 }
 
-CrushResult crush_particles(const CrushSpec& spec, const Sample& sample, const CrushObserver& observer) {
+CrushResult crush_particles(const CrushSpec& spec, const Sample& sample, const CrushObserver& observer, bool prepare) {
   const auto t0 = Clock::now();
-  const Preparation prep = spec.bond_state == BondState::Aggregate
-                               ? prepare_aggregate(sample, spec.material)
-                               : prepare_agglomerate(sample, spec.material, spec.numerics);
+  Preparation prep;
+  if (spec.bond_state == BondState::Aggregate) {
+    if (prepare) prep = prepare_aggregate(sample, spec.material);
+    else prep.sample = sample;
+  } else {
+    prep = prepare_agglomerate(sample, spec.material, spec.numerics, prepare);
+  }
   const double prep_s = seconds_since(t0);
   CrushResult r = crush(spec, prep, observer);
   r.prep_seconds = prep_s;

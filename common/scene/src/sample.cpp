@@ -86,12 +86,12 @@ dem::Domain open_box(const Sample& s) {
 }
 }  // namespace
 
-Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numerics& num) {
+Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numerics& num, bool approach) {
   Preparation out;
   out.sample = s;
   const double d = mean_diameter(s), Rs = 0.25 * d;  // R* of two mean spheres
   const double w = 2.0 * m.gamma;
-  if (w > 0.0) {
+  if (w > 0.0 && approach) {
     const double a_e = std::cbrt(3.0 * dem::pi * w * Rs * Rs * (1.0 - m.nu * m.nu) / m.E);
     const double h_e = a_e * a_e / Rs;
     out.shrink = 1.0 - h_e / d;

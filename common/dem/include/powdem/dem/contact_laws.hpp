@@ -86,29 +86,44 @@ enum class BreakMode : std::uint8_t { None = 0, Tensile = 1, Shear = 2 };
 // stresses of Eq. (7) require.
 struct SolidBridge {
   double E, nu, f_N, f_T, a_star, sigma_b;
+  // Material factors of Eq. 4-7, computed once (the kernel multiplies by R* powers only).
+  double cN, cT, c_twist, c_bend, inv_area, inv_bend, inv_twist;
 
-  double k_N(double R) const { return 2.0 * E * R / (1.0 - nu * nu) * f_N * a_star; }             // Eq. 4
-  double k_T(double R) const { return 4.0 * E * R / ((2.0 - nu) * (1.0 + nu)) * f_T * a_star; }   // Eq. 5
-  double k_twist(double R) const {                                                                  // Eq. 6, M_N
-    return 8.0 * E * R * R * R / ((2.0 - nu) * (1.0 + nu)) * f_T * a_star * a_star * a_star;
+  SolidBridge(double E_, double nu_, double fN, double fT, double a, double sb)
+      : E(E_), nu(nu_), f_N(fN), f_T(fT), a_star(a), sigma_b(sb) {
+    const double a3 = a * a * a;
+    cN = 2.0 * E / (1.0 - nu * nu) * f_N * a;
+    cT = 4.0 * E / ((2.0 - nu) * (1.0 + nu)) * f_T * a;
+    c_twist = 8.0 * E / ((2.0 - nu) * (1.0 + nu)) * f_T * a3;
+    c_bend = 2.0 * E / (1.0 - nu * nu) * f_N * a3;
+    inv_area = 1.0 / (4.0 * pi * a * a);   // 1 / (pi a_b^2) times R*^2
+    inv_bend = 1.0 / (2.0 * pi * a3);      // bending section modulus, times R*^3
+    inv_twist = 1.0 / (4.0 * pi * a3);     // torsion, times R*^3
   }
-  double k_bend(double R) const {                                                                   // Eq. 6, M_T
-    return 2.0 * E * R * R * R / (1.0 - nu * nu) * f_N * a_star * a_star * a_star;
-  }
+
+  double k_N(double R) const { return cN * R; }                  // Eq. 4: 2 E R*/(1-nu^2) f_N a*
+  double k_T(double R) const { return cT * R; }                  // Eq. 5: 4 E R*/((2-nu)(1+nu)) f_T a*
+  double k_twist(double R) const { return c_twist * R * R * R; }  // Eq. 6, M_N: 8 E R*^3/((2-nu)(1+nu)) f_T a*^3
+  double k_bend(double R) const { return c_bend * R * R * R; }    // Eq. 6, M_T: 2 E R*^3/(1-nu^2) f_N a*^3
   double radius(double R) const { return 2.0 * R * a_star; }
 
   // Beam-theory peak stresses at the bridge periphery, Eq. (7), tension positive:
   //   sigma_N = -N_b / (4 pi a*^2 R*^2) + |M_T| / (2 pi a*^3 R*^3)
   //   sigma_T = |T_b| / (4 pi a*^2 R*^2) + |M_N| / (4 pi a*^3 R*^3)
   // Tensile mode is checked first (a bridge failing both ways is recorded as tensile).
-  BreakMode check(double N_b, double T_b, double M_N, double M_T, double R) const {
-    const double a2R2 = a_star * a_star * R * R;
-    const double a3R3 = a2R2 * a_star * R;
-    const double sigma_N = -N_b / (4.0 * pi * a2R2) + std::abs(M_T) / (2.0 * pi * a3R3);
-    if (sigma_N > sigma_b) return BreakMode::Tensile;
-    const double sigma_T = std::abs(T_b) / (4.0 * pi * a2R2) + std::abs(M_N) / (4.0 * pi * a3R3);
-    if (sigma_T > sigma_b) return BreakMode::Shear;
+  // Squared magnitudes are taken (T2 = |T_b|^2, MT2 = |M_T|^2) so no square root is needed
+  // unless a bridge is close to failing.
+  BreakMode check_squared(double N_b, double T2, double M_N, double MT2, double R) const {
+    const double iR2 = 1.0 / (R * R), iR3 = iR2 / R;
+    // sigma_N > sigma_b  <=>  |M_T| inv_bend iR3 > sigma_b + N_b inv_area iR2
+    const double rhs_N = sigma_b + N_b * inv_area * iR2;
+    if (rhs_N < 0.0 || MT2 * (inv_bend * iR3) * (inv_bend * iR3) > rhs_N * rhs_N) return BreakMode::Tensile;
+    const double rhs_T = sigma_b - std::abs(M_N) * inv_twist * iR3;
+    if (rhs_T < 0.0 || T2 * (inv_area * iR2) * (inv_area * iR2) > rhs_T * rhs_T) return BreakMode::Shear;
     return BreakMode::None;
+  }
+  BreakMode check(double N_b, double T_b, double M_N, double M_T, double R) const {
+    return check_squared(N_b, T_b * T_b, M_N, M_T * M_T, R);
   }
 };
 

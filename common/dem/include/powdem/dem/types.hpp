@@ -4,6 +4,9 @@
 #include <string>
 #include <Eigen/Core>
 #include <Eigen/Geometry>  // cross products
+#if defined(__SSE__)
+#include <xmmintrin.h>
+#endif
 
 namespace powdem::dem {
 
@@ -15,6 +18,16 @@ inline constexpr double pi = 3.14159265358979323846;
 struct NumericalError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+// Flush denormal numbers to zero in the calling thread (MXCSR FTZ and DAZ). Stress-free
+// bridges far from a loaded platen see wave tails decaying into the denormal range, where
+// arithmetic is ~100x slower; values below 1e-308 are physically zero. Deterministic: the
+// same in every thread. Called at the start of every parallel region of the engine.
+inline void flush_denormals() {
+#if defined(__SSE__)
+  _mm_setcsr(_mm_getcsr() | 0x8040);
+#endif
+}
 
 // Stable pair key (lower id, higher id): contact history survives neighbour-list rebuilds.
 inline std::uint64_t pair_key(std::uint32_t a, std::uint32_t b) {

@@ -78,7 +78,11 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
 // The whole replica: cut a sample from `packing` with the spec's seed, prepare it as the
 // spec's bond state, crush it.
 CrushResult crush_replica(const CrushSpec& spec, const Packing& packing, const CrushObserver& observer = {});
-// The same from given particles (metres), e.g. a sample exported from another code.
-CrushResult crush_particles(const CrushSpec& spec, const Sample& sample, const CrushObserver& observer = {});
+// The same from given particles (metres). prepare = true treats them as a raw cut from a
+// packing (approach to h_e or sintering); false takes them as already prepared (e.g. the
+// sample-initial.xyzr a run exported, or a sample from another code): agglomerates only
+// relax to rest, aggregates get bridges on the pairs that touch.
+CrushResult crush_particles(const CrushSpec& spec, const Sample& sample, const CrushObserver& observer = {},
+                            bool prepare = true);
 
 }  // namespace powdem::scene

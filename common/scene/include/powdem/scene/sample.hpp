@@ -36,8 +36,9 @@ struct Preparation {
 
 // Agglomerate: contacts brought to the DMT equilibrium indentation h_e (MODEL.md:
 // a_e^3 = 3 pi w R*^2 (1-nu^2)/E, h_e = a_e^2/R*) by a homothetic approach of h_e per
-// contact, then relaxed with adhesion, friction and damping to rest (N = 0 per contact).
-Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numerics& num);
+// contact (approach = false: a sample already prepared, e.g. exported), then relaxed with
+// adhesion, friction and damping to rest (N = 0 per contact).
+Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numerics& num, bool approach = true);
 
 // Aggregate: homothetic densification until the mean a* over overlapping pairs equals
 // m.bond_radius, with the neck-growth relation a_b^2 = 4 R* h (MODEL.md). Bridges are
