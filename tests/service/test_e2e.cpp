@@ -116,6 +116,26 @@ TEST(EndToEnd, CoordinatorRestartLosesNothing) {
   EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM curves"), 3);
 }
 
+TEST(EndToEnd, WorkerRidesOutACoordinatorOutage) {
+  Pool pool;
+  pool.add_worker("w");
+  json longer = spec(3);
+  longer["particles"] = 500;
+  const long long job = pool.submit(longer);
+  ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='running'", 1, 60)) << pool.logs();
+  pool.co.kill9();
+  // Down for several liveness periods: the worker backs off and reconnects; a replica that
+  // finishes meanwhile is kept and resent until acknowledged.
+  std::this_thread::sleep_for(std::chrono::seconds(4));
+  pool.co.start();
+  ASSERT_TRUE(wait_ready(pool.co.endpoint, 10));
+  const Output w = pool.client({"wait", std::to_string(job), "--timeout", "240"});
+  ASSERT_EQ(w.code, 0) << w.err << pool.logs();
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE state='done'"), 3);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM curves"), 3);
+  EXPECT_NE(read_file(pool.dir.file("w.log")).find("reconnecting"), std::string::npos) << pool.logs();
+}
+
 TEST(EndToEnd, SigtermFinishesTheCurrentReplicaThenExits) {
   Pool pool;
   Process& w = pool.add_worker("w");

@@ -168,7 +168,7 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
   spdlog::info("worker {} connected to {} ({} threads)", options_.name, options_.connect, options_.threads);
   auto last_heard = Steady::now(), last_sent = Steady::now(), last_progress = Steady::now();
   double backoff = options_.heartbeat_s;
-  bool said_goodbye = false;
+  auto next_reconnect = Steady::now();
   Steady::time_point stop_since{};
   while (true) {
     const bool stopping = stop || abort;
@@ -187,9 +187,10 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
     collect(stopping);
     const json current = busy_ ? json(replica_) : json(nullptr);
     if (busy_ && seconds_since(last_progress) >= std::min(1.0, options_.heartbeat_s)) {
-      send(Command::Progress, std::to_string(job_),
-           {{"replica", replica_}, {"strain", strain_.load()}, {"strain_max", strain_max_.load()},
-            {"steps", steps_.load()}});
+      json progress = hello();
+      progress.update({{"replica", replica_}, {"strain", strain_.load()}, {"strain_max", strain_max_.load()},
+                       {"steps", steps_.load()}});
+      send(Command::Progress, std::to_string(job_), progress);
       last_progress = last_sent = Steady::now();
     }
     if (seconds_since(last_sent) >= options_.heartbeat_s) {
@@ -198,11 +199,12 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
       send(Command::Heartbeat, busy_ ? std::to_string(job_) : std::string(), beat);
       last_sent = Steady::now();
     }
-    if (seconds_since(last_heard) > options_.heartbeat_s * options_.liveness) {
-      // Paranoid Pirate: the coordinator is silent; reconnect after an exponential back-off.
-      spdlog::warn("coordinator silent for {:.1f} s: reconnecting in {:.1f} s", seconds_since(last_heard), backoff);
-      std::this_thread::sleep_for(std::chrono::duration<double>(backoff));
-      backoff = std::min(2 * backoff, options_.max_backoff_s);
+    if (seconds_since(last_heard) > options_.heartbeat_s * options_.liveness && Steady::now() >= next_reconnect) {
+      // Paranoid Pirate: the coordinator is silent; reconnect, then again after an
+      // exponential back-off. The loop never sleeps, so heartbeats keep going out and a
+      // coordinator that comes back hears from us at once.
+      spdlog::warn("coordinator silent for {:.1f} s: reconnecting (next try in {:.1f} s)", seconds_since(last_heard),
+                   backoff);
       connect();
       if (busy_) {
         json beat = hello();
@@ -212,10 +214,11 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
         send(Command::Ready, {}, hello());
       }
       if (pending_) send(pending_->ok ? Command::Result : Command::Failed, std::to_string(pending_->job), pending_->body);
-      last_heard = Steady::now();
+      next_reconnect = Steady::now() + std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(backoff));
+      backoff = std::min(2 * backoff, options_.max_backoff_s);
     }
   }
-  if (!said_goodbye) send(Command::Disconnect);
+  send(Command::Disconnect);
   // Give the DISCONNECT a moment to leave before the socket closes (linger is 0).
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   spdlog::info("worker {} stopped after {} replicas", options_.name, done_count_);
