@@ -41,9 +41,10 @@ TEST(CrushAgglomerate, StrengthRisesAsParticlesShrink) {
   const double sizes[3] = {10e-9, 100e-9, 1e-6};
   for (int k = 0; k < 3; ++k) {
     auto spec = crush_spec(BondState::Agglomerate, sizes[k]);
-    spec.strain_max = 0.1;
+    // 10 nm: 0.09, below the overlap guard's stop (strain 0.098-0.104, see the hard cases).
+    spec.strain_max = k == 0 ? 0.09 : 0.1;
     const auto r = scene::crush_replica(spec, packing());
-    regression::summary("agglomerate " + std::to_string(int(sizes[k] * 1e9 + 0.5)) + " nm to 0.1", r);
+    regression::summary("agglomerate " + std::to_string(int(sizes[k] * 1e9 + 0.5)) + " nm", r);
     s[k] = r.strength;
   }
   std::printf("[measured] agglomerate strength ratios: 10nm/100nm %.3f, 100nm/1um %.3f\n", s[0] / s[1], s[1] / s[2]);

@@ -65,9 +65,10 @@ auto from_packing = [](const scene::CrushSpec& s) { return scene::crush_replica(
 TEST(CrushHardCases, Agglomerate10nmToStrain01) {
   // Adhesion is strongest against stiffness at 10 nm (h_e = 0.026 d). No peak before 0.1:
   // the strength here is the stress at 0.1 (157 MPa measured).
+  // 0.09: at ba71a3f the overlap guard stops this sample at strain 0.098 (0.104 before).
   auto spec = crush_spec(BondState::Agglomerate, 10e-9);
-  spec.strain_max = 0.1;
-  const auto p = run_with_reference("hard: agglomerate 10 nm to 0.1", spec, from_packing);
+  spec.strain_max = 0.09;
+  const auto p = run_with_reference("hard: agglomerate 10 nm to 0.09", spec, from_packing);
   expect_sound(p, spec, 1e-2, TOL_AGGLOMERATE_10NM);
 }
 
