@@ -4,3 +4,6 @@ target_link_libraries(powdem-bench PRIVATE powdem_io CLI11::CLI11 powdem_options
 
 add_executable(powdem-packing-probe packing_probe.cpp)
 target_link_libraries(powdem-packing-probe PRIVATE powdem_scene powdem_options powdem_warnings)
+
+add_executable(powdem-numerics-study numerics_study.cpp)
+target_link_libraries(powdem-numerics-study PRIVATE powdem_io CLI11::CLI11 powdem_options powdem_warnings)
