@@ -1,5 +1,5 @@
 // End to end with real workers running real replicas (500 particles or fewer, stopped at
-// the strength): results, Weibull, kill -9 of a worker, coordinator restart, SIGTERM, and
+// the strength; packings cached once for the whole suite): results, Weibull, kill -9 of a worker, coordinator restart, SIGTERM, and
 // `powdem run`.
 #include <csignal>
 #include <thread>
@@ -21,7 +21,7 @@ struct Pool {
   Process& add_worker(const std::string& name) {
     workers.emplace_back(std::vector<std::string>{POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1",
                                                   "--heartbeat-ms", kBeat, "--name", name},
-                         dir.file(name + ".log"), std::map<std::string, std::string>{{"POWDEM_CACHE", dir.file("cache")}});
+                         dir.file(name + ".log"), std::map<std::string, std::string>{{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
     return workers.back();
   }
   Output client(std::vector<std::string> args) const {
@@ -234,7 +234,7 @@ TEST(EndToEnd, RealWorkerWithWrongKeyIsNeverGivenWork) {
   auto worker = [&](const std::string& name, const std::string& key) {
     return Process({POWDEM_WORKER_PATH, "--connect", co.endpoint, "--heartbeat-ms", kBeat, "--name", name, "--key",
                     dir.file(key + ".key"), "--server-key", dir.file("server.pub")},
-                   dir.file(name + ".log"), {{"POWDEM_CACHE", dir.file("cache")}});
+                   dir.file(name + ".log"), {{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
   };
   const std::vector<std::string> curve = {"--key", dir.file("good.key"), "--server-key", dir.file("server.pub")};
   auto client = [&](std::vector<std::string> args) {
@@ -285,7 +285,7 @@ TEST(EndToEnd, WorkerHelp) { EXPECT_EQ(run({POWDEM_WORKER_PATH, "--help"}).code,
 TEST(EndToEnd, PowdemRunLocalPool) {
   TempDir dir;
   const auto spec_file = dir.write("spec.json", spec(3).dump());
-  const Output o = run({POWDEM_PATH, "run", spec_file, "--workers", "2"}, {{"POWDEM_CACHE", dir.file("cache")}},
+  const Output o = run({POWDEM_PATH, "run", spec_file, "--workers", "2"}, {{"POWDEM_CACHE", POWDEM_TEST_CACHE}},
                        dir.path());
   ASSERT_EQ(o.code, 0) << o.out << o.err << read_file(dir.file("powdem-run.log"));
   EXPECT_NE(o.out.find("Weibull (n = 3)"), std::string::npos) << o.out;
