@@ -42,7 +42,6 @@ void System::Impl::pair_forces() {
   const Vec3* __restrict V = p.v.data();
   const Vec3* __restrict W = p.w.data();
   const double* __restrict Rad = p.r.data();
-  const double* __restrict M = p.m.data();
 
 #pragma omp parallel num_threads(nth)
   {
@@ -67,8 +66,8 @@ void System::Impl::pair_forces() {
       const double d = std::sqrt(d2);
       const Vec3 n = dx * (1.0 / d);              // from i to j
       const double h = rsum - d;                  // overlap
-      const double R = ri * rj / rsum;            // R*
-      const double m_star = M[i] * M[j] / (M[i] + M[j]);
+      const double R = pR[k];                     // R*
+      const double m_star = pm[k];
       const double arm_i = ri - 0.5 * h, arm_j = rj - 0.5 * h;
       {  // guard: Hertz overlap, or bridge compression from its reference distance
         const double ov = (state == BondState::None ? h : (Bond ? dref[k] - d : h)) / std::min(ri, rj);
@@ -124,12 +123,12 @@ void System::Impl::pair_forces() {
             MT = -bridge.k_bend(R) * thT;
             Mi = MN * n + MT;
           }
-          const BreakMode mode = bridge.check_squared(N, T.squaredNorm(), MN, MT.squaredNorm(), R);
+          const BreakMode mode = bridge.check_squared(N, T.squaredNorm(), MN, MT.squaredNorm(), pinvR[k]);
           if (mode != BreakMode::None) {
             pending[tid].push_back({k, mode});
             N = 0.0; T.setZero(); Mi.setZero();
           } else if (beta > 0.0) {
-            const double c_n = damping_coefficient(beta, m_star, kN);
+            const double c_n = pcb[k];
             N += c_n * vn;
             T -= (c_n * bond_ct_over_cn) * vt;
           }

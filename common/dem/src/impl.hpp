@@ -32,6 +32,11 @@ struct System::Impl {
   std::vector<double> thetaN;      // bond: accumulated twisting rotation
   std::vector<std::uint8_t> touch; // output: pair in contact (or bonded) at the last step
 
+  // Per-pair constants, recomputed at each build: R*, 1/R*, reduced mass m*, and for
+  // bridges their damping coefficient 2 beta sqrt(m* k_N) (saves divisions and a square
+  // root per pair and step).
+  std::vector<double> pR, pinvR, pm, pcb;
+
   // Per-pair results of the last force pass: force on i, torques on i and on j.
   std::vector<Vec3> pf, pti, ptj;
 
@@ -47,6 +52,7 @@ struct System::Impl {
 
   void build();                    // neighbour.cpp
   void build_csr();
+  void pair_constants();
   void forces();                   // forces.cpp (dispatch to the compiled kernels)
   template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
   void pair_forces();

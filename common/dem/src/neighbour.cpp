@@ -165,9 +165,26 @@ void System::Impl::build() {
   if (phys.rotation || bonds) { pti.assign(np, Vec3::Zero()); ptj.assign(np, Vec3::Zero()); }
   touch.assign(np, 0);
   build_csr();
+  pair_constants();
   x_ref = p.x;
   need_build = false;
   ++rebuilds;
+}
+
+void System::Impl::pair_constants() {
+  const std::size_t np = pi.size();
+  pR.resize(np);
+  pinvR.resize(np);
+  pm.resize(np);
+  if (phys.bonds) pcb.resize(np);
+  const SolidBridge bridge{mat.E, mat.nu, mat.f_N, mat.f_T, mat.a_star, mat.sigma_b};
+  for (std::size_t k = 0; k < np; ++k) {
+    const double ri = p.r[pi[k]], rj = p.r[pj[k]], mi = p.m[pi[k]], mj = p.m[pj[k]];
+    pR[k] = ri * rj / (ri + rj);
+    pinvR[k] = 1.0 / pR[k];
+    pm[k] = mi * mj / (mi + mj);
+    if (phys.bonds) pcb[k] = damping_coefficient(mat.damping, pm[k], bridge.k_N(pR[k]));
+  }
 }
 
 void System::Impl::build_csr() {

@@ -209,7 +209,10 @@ Domain& System::domain() { return impl_->dom; }
 const Domain& System::domain() const { return impl_->dom; }
 const Physics& System::physics() const { return impl_->phys; }
 const Material& System::material() const { return impl_->mat; }
-void System::set_material(const Material& m) { impl_->mat = m; }
+void System::set_material(const Material& m) {
+  impl_->mat = m;
+  impl_->pair_constants();  // bridge damping depends on the material
+}
 Guards& System::guards() { return impl_->guards; }
 
 void System::set_box(const Vec3& lo, const Vec3& hi) {

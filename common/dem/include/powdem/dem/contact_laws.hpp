@@ -113,8 +113,9 @@ struct SolidBridge {
   // Tensile mode is checked first (a bridge failing both ways is recorded as tensile).
   // Squared magnitudes are taken (T2 = |T_b|^2, MT2 = |M_T|^2) so no square root is needed
   // unless a bridge is close to failing.
-  BreakMode check_squared(double N_b, double T2, double M_N, double MT2, double R) const {
-    const double iR2 = 1.0 / (R * R), iR3 = iR2 / R;
+  // inv_R = 1 / R*.
+  [[gnu::always_inline]] BreakMode check_squared(double N_b, double T2, double M_N, double MT2, double inv_R) const {
+    const double iR2 = inv_R * inv_R, iR3 = iR2 * inv_R;
     // sigma_N > sigma_b  <=>  |M_T| inv_bend iR3 > sigma_b + N_b inv_area iR2
     const double rhs_N = sigma_b + N_b * inv_area * iR2;
     if (rhs_N < 0.0 || MT2 * (inv_bend * iR3) * (inv_bend * iR3) > rhs_N * rhs_N) return BreakMode::Tensile;
@@ -123,7 +124,7 @@ struct SolidBridge {
     return BreakMode::None;
   }
   BreakMode check(double N_b, double T_b, double M_N, double M_T, double R) const {
-    return check_squared(N_b, T_b * T_b, M_N, M_T * M_T, R);
+    return check_squared(N_b, T_b * T_b, M_N, M_T * M_T, 1.0 / R);
   }
 };
 
