@@ -187,8 +187,12 @@ std::vector<Variant> make_variants(bool quick) {
   add("boost4_t1e-2", "adaptive", [](auto& n) { n.adaptive_boost = 4; n.energy_ratio_target = 1e-2; });
   add("stop", "stop_at_strength", [](auto& n) { n.stop_at_strength = true; });
   // Combinations: slow loading with a large step, adaptive speed-up, early stop.
-  add("lr5e-6_dt0.4", "combo", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4; });
-  add("lr1e-5_dt0.4", "combo", [](auto& n) { n.loading_rate = 1e-5; n.dt_safety = 0.4; });
+  add("lr5e-6_dt0.4", "combo", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4; }, true);
+  add("lr1e-5_dt0.4", "combo", [](auto& n) { n.loading_rate = 1e-5; n.dt_safety = 0.4; }, true);
+  // Sensitivity floor: a 0.1 % change of the step, which changes no physics, only the
+  // rounding of the trajectory. Its "error" is the chaotic scatter of one replica.
+  add("base_dt+0.1%", "perturbation", [](auto& n) { n.dt_safety = 0.2002; }, true);
+  add("lr5e-6_dt0.4+0.1%", "perturbation", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4004; }, true);
   add("lr5e-6_dt0.4_b4", "combo", [](auto& n) {
     n.loading_rate = 5e-6; n.dt_safety = 0.4; n.adaptive_boost = 4; n.energy_ratio_target = 1e-2; });
   add("lr5e-6_dt0.4_stop", "combo", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4; n.stop_at_strength = true; });
@@ -240,6 +244,7 @@ int main(int argc, char** argv) {
                              {"agglomerate-10nm", scene::BondState::Agglomerate, 10e-9, smax_agglo, mo_10nm},
                              {"aggregate-10nm", scene::BondState::Aggregate, 10e-9, smax_aggr, mo_10nm}};
   if (quick) cases = {cases[0], cases[1]};
+  const std::vector<Case> all_cases = cases;  // summarised (rows of earlier runs included)
   if (!cases_s.empty()) {
     std::vector<Case> keep;
     for (const auto& c : cases)
@@ -343,26 +348,40 @@ int main(int argc, char** argv) {
         run(c, seeds[si], v, 0);
       }
 
+  // Rows of the earlier runs file that this run did not redo are kept (e.g. other cases).
+  {
+    std::set<std::string> done;
+    for (const auto& r : rows) done.insert(row_key(r.case_name, r.seed, r.knobs, r.repeat));
+    for (const auto& [k, r] : old)
+      if (!done.count(k)) rows.push_back(r);
+  }
+  auto knobs_for = [&](const Variant& v, const std::string& case_name) -> std::string {
+    for (const auto& c : all_cases)
+      if (c.name == case_name) return knobs_of(v.n, c.strain_max, c.max_overlap);
+    return {};
+  };
+  auto is_variant = [&](const Row& r, const Variant& v) { return r.knobs == knobs_for(v, r.case_name); };
+
   // Errors against the reference of the same case and seed.
   std::map<std::string, double> ref;  // case|seed -> strength
   for (const auto& r : rows)
-    if (r.variant == "reference" && r.repeat == 0 && r.ok) ref[r.case_name + "|" + std::to_string(r.seed)] = r.strength;
+    if (is_variant(r, variants[0]) && r.repeat == 0 && r.ok) ref[r.case_name + "|" + std::to_string(r.seed)] = r.strength;
   struct Summary {
     const Variant* v = nullptr;
     int n = 0, failed = 0, not_qs = 0;
     double err_max = 0, err_mean = 0, psteps = 0, prep_psteps = 0, er_max = 0;
     std::map<std::string, double> err_case;  // max over seeds, per case
-    std::vector<double> wall_agglo100, wall_all;
-    double psteps_agglo100 = 0;
+    std::vector<double> wall_agglo100;
   };
   std::vector<Summary> sums;
   for (const auto& v : variants) {
     Summary s;
     s.v = &v;
     for (const auto& r : rows) {
-      if (r.variant != v.name || r.repeat != 0) continue;
+      if (r.repeat != 0 || !is_variant(r, v)) continue;
       const auto it = ref.find(r.case_name + "|" + std::to_string(r.seed));
-      if (!r.ok || it == ref.end()) { ++s.failed; continue; }
+      if (it == ref.end()) continue;  // no reference for this replica: not counted
+      if (!r.ok) { ++s.failed; continue; }
       const double e = std::abs(r.strength - it->second) / it->second;
       ++s.n;
       s.err_max = std::max(s.err_max, e);
@@ -394,20 +413,24 @@ int main(int argc, char** argv) {
   if (c1) timed.insert(c1->v->name);
   if (c5) timed.insert(c5->v->name);
   for (const auto& v : variants)
-    if (timed.count(v.name))
+    if (timed.count(v.name) && all_cases[0].name == cases[0].name)
       for (int rep = 1; rep < repeats; ++rep) run(cases[0], seeds[0], v, rep);
   runs_out.close();
-  fs::rename(runs_path + ".tmp", runs_path);
-
-  for (auto& s : sums)
+  fs::remove(runs_path + ".tmp");
+  {
+    std::ofstream f(runs_path);
+    f << kRunsHeader << '\n';
+    std::set<std::string> written;
     for (const auto& r : rows)
-      if (r.variant == s.v->name && r.ok) {
-        s.wall_all.push_back(r.wall);
-        if (r.case_name == cases[0].name && r.seed == seeds[0]) {
-          s.wall_agglo100.push_back(r.wall + r.prep_wall);
-          s.psteps_agglo100 = double((r.steps + r.relax_steps) * r.particles);
-        }
-      }
+      if (written.insert(row_key(r.case_name, r.seed, r.knobs, r.repeat)).second) f << to_csv(r) << '\n';
+  }
+
+  for (auto& s : sums) {
+    std::set<int> reps;
+    for (const auto& r : rows)
+      if (r.ok && r.case_name == all_cases[0].name && r.seed == seeds[0] && is_variant(r, *s.v) && reps.insert(r.repeat).second)
+        s.wall_agglo100.push_back(r.wall + r.prep_wall);
+  }
 
   // Pareto front: no other variant is both cheaper (crushing particle-steps) and more exact.
   std::vector<const Summary*> front;
@@ -426,7 +449,7 @@ int main(int argc, char** argv) {
   {
     std::ofstream t(table_path);
     t << "variant,group,replicas,failed,crush_particle_steps,prep_particle_steps,cost_vs_default,err_max_pct,err_mean_pct";
-    for (const auto& c : cases) t << ",err_" << c.name << "_pct";
+    for (const auto& c : all_cases) t << ",err_" << c.name << "_pct";
     t << ",max_energy_ratio,not_quasi_static,wall_agglo100_median_s,wall_agglo100_runs,on_front,knobs\n";
     double def_ps = 1.0;
     for (const auto& s : sums)
@@ -435,7 +458,7 @@ int main(int argc, char** argv) {
       t << s.v->name << ',' << s.v->group << ',' << s.n << ',' << s.failed << ',' << fmt(s.psteps) << ','
         << fmt(s.prep_psteps) << ',' << fmt(s.psteps / def_ps) << ',' << fmt(100 * s.err_max) << ','
         << fmt(100 * s.err_mean);
-      for (const auto& c : cases) {
+      for (const auto& c : all_cases) {
         const auto it = s.err_case.find(c.name);
         t << ',' << (it == s.err_case.end() ? std::string("") : fmt(100 * it->second));
       }
@@ -469,7 +492,7 @@ int main(int argc, char** argv) {
          << "set logscale xy\nset grid\n"
          << "set xlabel 'cost: crushing particle-steps per 500-particle replica'\n"
          << "set ylabel 'strength error vs reference, max over replicas (%) [0 plotted as 1e-4]'\n"
-         << "set title 'powdem crushing numerics: error against cost (" << cases.size() << " cases, seeds " << seeds_s
+         << "set title 'powdem crushing numerics: error against cost (" << all_cases.size() << " cases, seeds " << seeds_s
          << ")'\n"
          << "set arrow from graph 0, first 1 to graph 1, first 1 nohead dt 2 lc rgb 'dark-green'\n"
          << "set arrow from graph 0, first 5 to graph 1, first 5 nohead dt 2 lc rgb 'orange'\n"
