@@ -189,7 +189,7 @@ void System::Impl::pair_forces() {
     std::ostringstream os;
     os << "step " << nstep << ": overlap " << w.ratio << " of the smaller radius between particles "
        << pi[w.pair] << " and " << pj[w.pair] << " exceeds the guard " << guards.max_overlap
-       << " (time step too large or loading too fast)";
+       << " (time step too large, loading too fast, or particles squeezed beyond the Hertz range)";
     throw NumericalError(os.str());
   }
   if constexpr (Bond) {

@@ -137,6 +137,10 @@ void System::step() {
   s.gather(true);
 }
 
+namespace {
+double probe_of(const Particles& p, std::size_t i) { return p.x[i].sum() + p.v[i].sum() + p.w[i].sum(); }
+}  // namespace
+
 // Per-particle sums in pair order (deterministic), optional second kick, guards.
 void System::Impl::gather(bool kick) {
   auto& s = *this;
@@ -185,8 +189,8 @@ void System::Impl::gather(bool kick) {
     if (!std::isfinite(p.x[i].sum())) os << " position is not finite";
     else if (!std::isfinite(p.v[i].sum())) os << " velocity is not finite";
     else if (!std::isfinite(p.w[i].sum())) os << " angular velocity is not finite";
-    else os << " left the domain at (" << p.x[i].transpose() << ")";
-    os << " (numerical blow-up: time step too large for the contact stiffness?)";
+    else os << " left the domain at (" << p.x[i].transpose() << ") (ejected, or a numerical blow-up)";
+    if (!std::isfinite(probe_of(p, i))) os << " (numerical blow-up: time step too large for the contact stiffness?)";
     throw NumericalError(os.str());
   }
 }

@@ -84,7 +84,8 @@ json result_json(const scene::CrushSpec& spec, const scene::CrushResult& r, cons
   j["numerics_used"] = {{"time_step", r.time_step}, {"contact_time", r.contact_time}, {"platen_speed", r.platen_speed},
                         {"sample_radius", r.sample_radius}, {"sample_height", r.sample_height},
                         {"prep_seconds", r.prep_seconds}, {"shrink", r.preparation.shrink},
-                        {"relax_steps", r.preparation.relax_steps}, {"mean_a_star", r.preparation.mean_a_star}};
+                        {"relax_steps", r.preparation.relax_steps}, {"relaxed", r.preparation.relaxed},
+                        {"relax_energy_ratio", r.preparation.relax_ratio}, {"mean_a_star", r.preparation.mean_a_star}};
   if (packing) j["packing"] = {{"particles", packing->x.size()}, {"fraction", packing->fraction}, {"coordination", packing->coordination}};
   j["spec"] = crush_spec_to_json(spec);
   return j;

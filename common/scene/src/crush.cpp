@@ -156,9 +156,13 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
       record(strain);
       next_point += d_strain;
       if (num.stop_at_strength) {
-        // Stop once the strength is certain: a clear drop, confirmed 0.01 strain later.
-        const auto st = analysis::analyse_strength(strain_v, stress_v, breaks_v);
-        if (st.drop_found && strain > st.drop_strain + 0.01) break;
+        // Stop once the strength is certain: the stress has fallen below 3/4 of the
+        // maximum so far, at least 0.02 strain after it. A small first drop (plastic
+        // aggregates) does not stop the run: those go on to strain_max.
+        double smax = 0.0, emax = 0.0;
+        for (std::size_t q = 0; q < stress_v.size(); ++q)
+          if (stress_v[q] > smax) { smax = stress_v[q]; emax = strain_v[q]; }
+        if (smax > 0.0 && stress_v.back() < 0.75 * smax && strain > emax + 0.02) break;
       }
     }
   }

@@ -18,7 +18,9 @@ using dem::Vec3;
 std::string packing_key(const PackingSpec& s) {
   std::ostringstream os;
   os.precision(6);
-  os << "packing-v1-n" << s.particles << "-s" << s.spread << "-seed" << s.seed << "-mu" << s.friction
+  // Bump the version whenever the algorithm or the engine changes the packing it makes:
+  // cached packings of an older version are then not reused.
+  os << "packing-v2-n" << s.particles << "-s" << s.spread << "-seed" << s.seed << "-mu" << s.friction
      << "-p" << s.pressure << "-phi0" << s.initial_fraction;
   return os.str();
 }

@@ -104,11 +104,14 @@ Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numeri
   dem::System sys(std::move(parts), open_box(out.sample), mat, ph, num.skin * d);
   const double t_c = sys.contact_time();
   sys.set_time_step(num.dt_safety * t_c);
-  // Rest: kinetic energy below 1e-4 of the elastic energy, checked every 200 steps.
-  for (int block = 0; block < 100; ++block) {
+  // Rest: kinetic energy below 1e-4 of the elastic energy, checked every 200 steps (at
+  // most 100000 steps; whether rest was reached is reported).
+  out.relaxed = false;
+  for (int block = 0; block < 500; ++block) {
     sys.run(200);
     const auto e = sys.energies();
-    if (e.kinetic <= 1e-4 * e.elastic) break;
+    out.relax_ratio = e.elastic > 0.0 ? e.kinetic / e.elastic : 0.0;
+    if (e.kinetic <= 1e-4 * e.elastic) { out.relaxed = true; break; }
   }
   out.relax_steps = sys.step_count();
   out.sample.x = sys.particles().x;

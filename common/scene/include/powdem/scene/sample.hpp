@@ -31,6 +31,8 @@ struct Preparation {
   Sample sample;
   double shrink = 1.0;          // homothetic factor applied to the positions
   long long relax_steps = 0;
+  bool relaxed = true;           // agglomerates: rest reached (kinetic < 1e-4 elastic)
+  double relax_ratio = 0.0;      // kinetic / elastic energy at the end of the relaxation
   double mean_a_star = 0.0;     // aggregates: mean geometric a* = sqrt(h / R*) of bonded pairs
 };
 
