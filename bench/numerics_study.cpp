@@ -71,12 +71,14 @@ std::string fmt(double v) {
   return b;
 }
 
+std::string g_packing_key;  // part of every row's knobs: rows of another packing are never reused
+
 std::string knobs_of(const scene::Numerics& n, double strain_max, double max_overlap) {
   std::ostringstream s;
   s << "lr=" << fmt(n.loading_rate) << ";dt=" << fmt(n.dt_safety) << ";ms=" << fmt(n.mass_scaling)
     << ";skin=" << fmt(n.skin) << ";damp=" << fmt(n.damping) << ";boost=" << fmt(n.adaptive_boost)
     << ";ert=" << fmt(n.energy_ratio_target) << ";stop=" << (n.stop_at_strength ? 1 : 0) << ";smax=" << fmt(strain_max)
-    << ";mo=" << fmt(max_overlap);
+    << ";mo=" << fmt(max_overlap) << ";pk=" << g_packing_key;
   return s.str();
 }
 
@@ -175,26 +177,28 @@ std::vector<Variant> make_variants(bool quick) {
     add("stop", "stop_at_strength", [](auto& n) { n.stop_at_strength = true; });
     return v;
   }
-  for (double lr : {5e-6, 1e-5, 4e-5, 1e-4, 2e-4})
+  for (double lr : {1e-5, 4e-5, 1e-4, 2e-4})
     add("lr=" + fmt(lr), "loading_rate", [&](auto& n) { n.loading_rate = lr; });
   for (double dt : {0.1, 0.3, 0.4, 0.5})
-    add("dt=" + fmt(dt), "dt_safety", [&](auto& n) { n.dt_safety = dt; });
+    add("dt=" + fmt(dt), "dt_safety", [&](auto& n) { n.dt_safety = dt; }, dt == 0.4);
   add("mass=100", "mass_scaling", [](auto& n) { n.mass_scaling = 100; });
-  for (double sk : {0.05, 0.3})
+  for (double sk : {0.05})
     add("skin=" + fmt(sk), "skin", [&](auto& n) { n.skin = sk; });
   for (double dm : {0.02, 0.2})
     add("damp=" + fmt(dm), "damping", [&](auto& n) { n.damping = dm; });
   add("boost4_t1e-2", "adaptive", [](auto& n) { n.adaptive_boost = 4; n.energy_ratio_target = 1e-2; });
+  add("boost4_t1e-1", "adaptive", [](auto& n) { n.adaptive_boost = 4; n.energy_ratio_target = 1e-1; });
   add("stop", "stop_at_strength", [](auto& n) { n.stop_at_strength = true; });
   // Combinations: slow loading with a large step, adaptive speed-up, early stop.
-  add("lr5e-6_dt0.4", "combo", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4; }, true);
+  add("lr5e-6_dt0.4", "combo", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4; });
   add("lr1e-5_dt0.4", "combo", [](auto& n) { n.loading_rate = 1e-5; n.dt_safety = 0.4; }, true);
   // Sensitivity floor: a 0.1 % change of the step, which changes no physics, only the
   // rounding of the trajectory. Its "error" is the chaotic scatter of one replica.
   add("base_dt+0.1%", "perturbation", [](auto& n) { n.dt_safety = 0.2002; }, true);
-  add("lr5e-6_dt0.4+0.1%", "perturbation", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4004; }, true);
-  add("lr5e-6_dt0.4_b4", "combo", [](auto& n) {
-    n.loading_rate = 5e-6; n.dt_safety = 0.4; n.adaptive_boost = 4; n.energy_ratio_target = 1e-2; });
+  add("lr5e-6_dt0.4+0.1%", "perturbation", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4004; });
+  add("lr4e-5_dt0.4", "combo", [](auto& n) { n.loading_rate = 4e-5; n.dt_safety = 0.4; }, true);
+  add("lr1e-5_dt0.4+0.1%", "perturbation", [](auto& n) { n.loading_rate = 1e-5; n.dt_safety = 0.4004; }, true);
+  add("reference+0.1%", "perturbation", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.05005; });
   add("lr5e-6_dt0.4_stop", "combo", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4; n.stop_at_strength = true; });
   return v;
 }
@@ -274,6 +278,7 @@ int main(int argc, char** argv) {
     ps.particles = packing_particles;
     bool made = false;
     packing = io::load_or_make_packing(ps, cache, &made);
+    g_packing_key = scene::packing_key(ps);
     std::printf("packing: %d particles (%s), fraction %.3f\n", packing_particles, made ? "made" : "cached", packing.fraction);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "powdem-numerics-study: %s\n", e.what());
@@ -281,14 +286,19 @@ int main(int argc, char** argv) {
   }
 
   std::vector<Row> rows;
+  std::map<std::string, Row> now;  // rows of this run, by key
   std::ofstream runs_out(runs_path + ".tmp");
   runs_out << kRunsHeader << '\n';
   auto run = [&](const Case& c, unsigned long long seed, const Variant& v, int repeat) -> const Row& {
     const std::string knobs = knobs_of(v.n, c.strain_max, c.max_overlap);
-    const auto it = old.find(row_key(c.name, seed, knobs, repeat));
+    const std::string key = row_key(c.name, seed, knobs, repeat);
+    const Row* prev = nullptr;  // an earlier file's row, or one of this run under another name
+    if (const auto it = old.find(key); it != old.end()) prev = &it->second;
+    else if (const auto jt = now.find(key); jt != now.end()) prev = &jt->second;
+    const bool reused = prev != nullptr;
     Row r;
-    if (it != old.end()) {
-      r = it->second;
+    if (reused) {
+      r = *prev;
       r.variant = v.name;
       r.group = v.group;
     } else {
@@ -332,7 +342,8 @@ int main(int argc, char** argv) {
     }
     std::printf("%-18s seed %llu %-14s rep %d: strength %.5g Pa at %.4f  steps %lld  E_k/E_el %.2g  %.2f s%s\n",
                 c.name.c_str(), seed, v.name.c_str(), repeat, r.strength, r.strain_at_strength, r.steps,
-                r.max_energy_ratio, r.wall, it != old.end() ? " (reused)" : "");
+                r.max_energy_ratio, r.wall, reused ? " (reused)" : "");
+    now[key] = r;
     std::fflush(stdout);
     rows.push_back(r);
     runs_out << to_csv(r) << '\n';
@@ -369,7 +380,7 @@ int main(int argc, char** argv) {
   struct Summary {
     const Variant* v = nullptr;
     int n = 0, failed = 0, not_qs = 0;
-    double err_max = 0, err_mean = 0, psteps = 0, prep_psteps = 0, er_max = 0;
+    double err_max = 0, err_mean = 0, err_rms = 0, bias = 0, psteps = 0, prep_psteps = 0, er_max = 0;
     std::map<std::string, double> err_case;  // max over seeds, per case
     std::vector<double> wall_agglo100;
   };
@@ -386,6 +397,8 @@ int main(int argc, char** argv) {
       ++s.n;
       s.err_max = std::max(s.err_max, e);
       s.err_mean += e;
+      s.err_rms += e * e;
+      s.bias += (r.strength - it->second) / it->second;
       s.err_case[r.case_name] = std::max(s.err_case[r.case_name], e);
       s.psteps += double(r.steps * r.particles);
       s.prep_psteps += double(r.relax_steps * r.particles);
@@ -394,6 +407,8 @@ int main(int argc, char** argv) {
     }
     if (s.n == 0) continue;
     s.err_mean /= s.n;
+    s.bias /= s.n;
+    s.err_rms = std::sqrt(s.err_rms / s.n);
     s.psteps /= s.n;
     s.prep_psteps /= s.n;
     sums.push_back(s);
@@ -448,7 +463,7 @@ int main(int argc, char** argv) {
 
   {
     std::ofstream t(table_path);
-    t << "variant,group,replicas,failed,crush_particle_steps,prep_particle_steps,cost_vs_default,err_max_pct,err_mean_pct";
+    t << "variant,group,replicas,failed,crush_particle_steps,prep_particle_steps,cost_vs_default,err_max_pct,err_mean_pct,err_rms_pct,signed_mean_pct";
     for (const auto& c : all_cases) t << ",err_" << c.name << "_pct";
     t << ",max_energy_ratio,not_quasi_static,wall_agglo100_median_s,wall_agglo100_runs,on_front,knobs\n";
     double def_ps = 1.0;
@@ -457,7 +472,7 @@ int main(int argc, char** argv) {
     for (const auto& s : sums) {
       t << s.v->name << ',' << s.v->group << ',' << s.n << ',' << s.failed << ',' << fmt(s.psteps) << ','
         << fmt(s.prep_psteps) << ',' << fmt(s.psteps / def_ps) << ',' << fmt(100 * s.err_max) << ','
-        << fmt(100 * s.err_mean);
+        << fmt(100 * s.err_mean) << ',' << fmt(100 * s.err_rms) << ',' << fmt(100 * s.bias);
       for (const auto& c : all_cases) {
         const auto it = s.err_case.find(c.name);
         t << ',' << (it == s.err_case.end() ? std::string("") : fmt(100 * it->second));
@@ -467,6 +482,27 @@ int main(int argc, char** argv) {
     }
   }
 
+  // The table as Markdown (docs/NUMERICS.md).
+  {
+    double def_ps = 1.0;
+    for (const auto& s : sums)
+      if (s.v->name == "base") def_ps = s.psteps;
+    std::printf("\n| variant | group | replicas | crush particle-steps | cost / base | error max %% | rms %% | signed mean %% |");
+    for (const auto& c : all_cases) std::printf(" %s max %% |", c.name.c_str());
+    std::printf(" max E_k/E_el | failed | front |\n|---|---|---|---|---|---|---|---|");
+    for (std::size_t i = 0; i < all_cases.size(); ++i) std::printf("---|");
+    std::printf("---|---|---|\n");
+    for (const auto& s : sums) {
+      std::printf("| %s | %s | %d | %.3g | %.3g | %.2f | %.2f | %+.2f |", s.v->name.c_str(), s.v->group.c_str(), s.n,
+                  s.psteps, s.psteps / def_ps, 100 * s.err_max, 100 * s.err_rms, 100 * s.bias);
+      for (const auto& c : all_cases) {
+        const auto it = s.err_case.find(c.name);
+        if (it == s.err_case.end()) std::printf(" - |");
+        else std::printf(" %.2f |", 100 * it->second);
+      }
+      std::printf(" %.2g | %d | %s |\n", s.er_max, s.failed, on_front(s) ? "yes" : "");
+    }
+  }
   std::printf("\n%-16s %12s %9s %9s %8s %10s\n", "front: variant", "p-steps", "err max%", "err mean%", "E_k/E_el", "wall(100nm agglo, median)");
   for (const auto* s : front)
     std::printf("%-16s %12.4g %9.3f %9.3f %8.2g %8.2f s\n", s->v->name.c_str(), s->psteps, 100 * s->err_max,
