@@ -63,11 +63,16 @@ int main(int argc, char** argv) {
   // A --sample file is taken as prepared (e.g. one written by --export).
   const bool fresh = sample_file.empty();
   scene::Preparation prep;
-  if (spec.bond_state == scene::BondState::Aggregate) {
-    if (fresh) prep = scene::prepare_aggregate(raw, spec.material);
-    else prep.sample = raw;
-  } else {
-    prep = scene::prepare_agglomerate(raw, spec.material, spec.numerics, fresh);
+  try {
+    if (spec.bond_state == scene::BondState::Aggregate) {
+      if (fresh) prep = scene::prepare_aggregate(raw, spec.material);
+      else prep.sample = raw;
+    } else {
+      prep = scene::prepare_agglomerate(raw, spec.material, spec.numerics, fresh);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "powdem-bench: sample preparation failed: %s\n", e.what());
+    return 1;
   }
   if (!export_file.empty()) io::write_xyzr(export_file, prep.sample.x, prep.sample.r, "powdem-bench sample (m): x y z r");
 

@@ -101,7 +101,12 @@ Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numeri
   auto mat = engine_material(m, 0.5);
   dem::Physics ph{w > 0.0, m.mu > 0.0, false, num.rotations};
   auto parts = dem::Particles::spheres(out.sample.x, out.sample.r, m.density, 1.0);
-  dem::System sys(std::move(parts), open_box(out.sample), mat, ph, num.skin * d);
+  // A rattler (a particle with no contact) may drift while the rest settles: no domain
+  // guard here; rattlers are put back where they were (below).
+  dem::Guards guards;
+  guards.check_domain = false;
+  guards.max_overlap = num.max_overlap;
+  dem::System sys(std::move(parts), open_box(out.sample), mat, ph, num.skin * d, guards);
   const double t_c = sys.contact_time();
   sys.set_time_step(num.dt_safety * t_c);
   // Rest: kinetic energy below 1e-4 of the elastic energy, checked every 200 steps (at
@@ -114,7 +119,9 @@ Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numeri
     if (e.kinetic <= 1e-4 * e.elastic) { out.relaxed = true; break; }
   }
   out.relax_steps = sys.step_count();
-  out.sample.x = sys.particles().x;
+  const auto z = sys.coordination();
+  for (std::size_t i = 0; i < z.size(); ++i)
+    if (z[i] > 0) out.sample.x[i] = sys.particles().x[i];
   return out;
 }
 
