@@ -56,10 +56,9 @@ void System::Impl::pair_forces() {
       const double ri = Rad[i], rj = Rad[j], rsum = ri + rj;
       BondState state = BondState::None;
       if constexpr (Bond) state = bstate[k];
+      // Pairs not in contact leave their force slots stale: the gather skips them.
       if (state == BondState::None && d2 >= rsum * rsum) {
         if constexpr (Fric) tang[k].setZero();
-        pf[k].setZero();
-        if constexpr (Rot) { pti[k].setZero(); ptj[k].setZero(); }
         touch[k] = 0;
         continue;
       }
@@ -142,8 +141,6 @@ void System::Impl::pair_forces() {
               tang[k].setZero();
               thetaT[k].setZero();
             }
-            pf[k].setZero();
-            if constexpr (Rot) { pti[k].setZero(); ptj[k].setZero(); }
             touch[k] = 0;
             continue;
           }

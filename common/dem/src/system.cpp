@@ -159,6 +159,7 @@ void System::Impl::gather(bool kick) {
     for (std::uint32_t e = s.csr_start[i]; e < s.csr_start[i + 1]; ++e) {
       const std::uint32_t code = s.csr_entry[e];
       const std::uint32_t k = code >> 1;
+      if (!s.touch[k]) continue;  // not in contact: its force slot is stale
       if (code & 1u) {
         F -= s.pf[k];
         if (rot) T += s.ptj[k];
