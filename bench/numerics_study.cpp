@@ -1,7 +1,8 @@
 // powdem-numerics-study: speed against error of the crushing test (docs/NUMERICS.md).
 //
-//   powdem-numerics-study --out docs [--quick] [--reuse] [--seeds 1,2] [--repeats 3]
+//   powdem-numerics-study --out docs [--quick] [--reuse] [--seeds 1,2,3] [--repeats 3]
 //                         [--packing-particles 20000] [--cache DIR] [--only NAME,...]
+//                         [--cases NAME,...] [--strain-agglomerate 0.15] [--strain-aggregate 0.1]
 //
 // For 500-particle agglomerates and aggregates at 2R = 10 nm and 100 nm (replicas cut from
 // the cached periodic packing with scene::crush_replica), every numerics variant below is run
@@ -14,7 +15,10 @@
 //
 // Writes <out>/numerics-runs.csv (one row per run), <out>/numerics-table.csv (one row per
 // variant: cost and error over all replicas) and <out>/numerics-error-cost.png (gnuplot,
-// log-log), and prints the Pareto front and the cheapest variants below 1 % and 5 %.
+// log-log), and prints the table (Markdown), the Pareto front (cost against rms error) and
+// the cheapest variants with an rms error below 1 % and 5 %. The "perturbation" variants
+// change dt_safety by 0.1 %, which changes no physics: their error is the chaotic floor of a
+// single replica, below which no setting can be told apart from the reference.
 // --quick: seed 1, the two 100 nm cases, a few variants, files named numerics-quick-*.
 // --reuse: keep the rows of an existing runs file whose case, seed and knobs match.
 #include <algorithm>
@@ -180,7 +184,7 @@ std::vector<Variant> make_variants(bool quick) {
   for (double lr : {1e-5, 4e-5, 1e-4, 2e-4})
     add("lr=" + fmt(lr), "loading_rate", [&](auto& n) { n.loading_rate = lr; });
   for (double dt : {0.1, 0.3, 0.4, 0.5})
-    add("dt=" + fmt(dt), "dt_safety", [&](auto& n) { n.dt_safety = dt; }, dt == 0.4);
+    add("dt=" + fmt(dt), "dt_safety", [&](auto& n) { n.dt_safety = dt; }, dt == 0.3 || dt == 0.4);
   add("mass=100", "mass_scaling", [](auto& n) { n.mass_scaling = 100; });
   for (double sk : {0.05})
     add("skin=" + fmt(sk), "skin", [&](auto& n) { n.skin = sk; });
@@ -197,6 +201,7 @@ std::vector<Variant> make_variants(bool quick) {
   add("base_dt+0.1%", "perturbation", [](auto& n) { n.dt_safety = 0.2002; }, true);
   add("lr5e-6_dt0.4+0.1%", "perturbation", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4004; });
   add("lr4e-5_dt0.4", "combo", [](auto& n) { n.loading_rate = 4e-5; n.dt_safety = 0.4; }, true);
+  add("lr4e-5_dt0.3", "combo", [](auto& n) { n.loading_rate = 4e-5; n.dt_safety = 0.3; }, true);
   add("lr1e-5_dt0.4+0.1%", "perturbation", [](auto& n) { n.loading_rate = 1e-5; n.dt_safety = 0.4004; }, true);
   add("reference+0.1%", "perturbation", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.05005; });
   add("lr5e-6_dt0.4_stop", "combo", [](auto& n) { n.loading_rate = 5e-6; n.dt_safety = 0.4; n.stop_at_strength = true; });
@@ -207,10 +212,10 @@ std::vector<Variant> make_variants(bool quick) {
 
 int main(int argc, char** argv) {
   CLI::App app{"powdem-numerics-study: strength error against cost of the crushing numerics"};
-  std::string out = "docs", cache, seeds_s = "1,2", only_s;
+  std::string out = "docs", cache, seeds_s = "1,2,3", only_s;
   int packing_particles = 20000, repeats = 3;
   bool quick = false, reuse = false, no_plot = false;
-  double smax_agglo = 0.15, smax_aggr = 0.15;
+  double smax_agglo = 0.15, smax_aggr = 0.10;
   app.add_option("--out", out, "output folder")->capture_default_str();
   app.add_flag("--quick", quick, "seed 1, 100 nm cases, few variants (files numerics-quick-*)");
   app.add_flag("--reuse", reuse, "reuse matching rows of the existing runs file");
@@ -365,6 +370,12 @@ int main(int argc, char** argv) {
     for (const auto& r : rows) done.insert(row_key(r.case_name, r.seed, r.knobs, r.repeat));
     for (const auto& [k, r] : old)
       if (!done.count(k)) rows.push_back(r);
+    // One row per key (a run reused under another variant name appears once).
+    std::set<std::string> seen;
+    std::vector<Row> unique;
+    for (const auto& r : rows)
+      if (seen.insert(row_key(r.case_name, r.seed, r.knobs, r.repeat)).second) unique.push_back(r);
+    rows = std::move(unique);
   }
   auto knobs_for = [&](const Variant& v, const std::string& case_name) -> std::string {
     for (const auto& c : all_cases)
@@ -419,7 +430,8 @@ int main(int argc, char** argv) {
   auto cheapest_below = [&](double tol) -> const Summary* {
     const Summary* best = nullptr;
     for (const auto& s : sums)
-      if (s.failed == 0 && s.err_max < tol && s.v->name != "reference" && (!best || s.psteps < best->psteps)) best = &s;
+      if (s.failed == 0 && s.n >= 3 && s.err_rms < tol && s.v->name != "reference" && (!best || s.psteps < best->psteps))
+        best = &s;
     return best;
   };
   const Summary* c1 = cheapest_below(0.01);
@@ -453,8 +465,8 @@ int main(int argc, char** argv) {
     if (s.failed) continue;
     bool dominated = false;
     for (const auto& o : sums)
-      if (&o != &s && !o.failed && o.psteps <= s.psteps && o.err_max <= s.err_max &&
-          (o.psteps < s.psteps || o.err_max < s.err_max))
+      if (&o != &s && !o.failed && o.psteps <= s.psteps && o.err_rms <= s.err_rms &&
+          (o.psteps < s.psteps || o.err_rms < s.err_rms))
         dominated = true;
     if (!dominated) front.push_back(&s);
   }
@@ -503,14 +515,25 @@ int main(int argc, char** argv) {
       std::printf(" %.2g | %d | %s |\n", s.er_max, s.failed, on_front(s) ? "yes" : "");
     }
   }
-  std::printf("\n%-16s %12s %9s %9s %8s %10s\n", "front: variant", "p-steps", "err max%", "err mean%", "E_k/E_el", "wall(100nm agglo, median)");
+  std::printf("\n%-16s %12s %9s %9s %8s %10s\n", "front: variant", "p-steps", "err max%", "err rms%", "E_k/E_el", "wall(100nm agglo, median)");
   for (const auto* s : front)
     std::printf("%-16s %12.4g %9.3f %9.3f %8.2g %8.2f s\n", s->v->name.c_str(), s->psteps, 100 * s->err_max,
-                100 * s->err_mean, s->er_max, median(s->wall_agglo100));
-  if (c1) std::printf("cheapest below 1 %%: %s (%.3g particle-steps, error %.3f %%)\n", c1->v->name.c_str(), c1->psteps, 100 * c1->err_max);
-  if (c5) std::printf("cheapest below 5 %%: %s (%.3g particle-steps, error %.3f %%)\n", c5->v->name.c_str(), c5->psteps, 100 * c5->err_max);
+                100 * s->err_rms, s->er_max, median(s->wall_agglo100));
+  std::printf("cheapest with rms error below 1 %% (>= 3 replicas): %s\n", c1 ? c1->v->name.c_str() : "none");
+  std::printf("cheapest with rms error below 5 %% (>= 3 replicas): %s\n", c5 ? c5->v->name.c_str() : "none");
   std::printf("wrote %s, %s\n", runs_path.c_str(), table_path.c_str());
 
+  // The chaotic floor: rms error of the perturbation variants (same knobs as a base variant
+  // but for a 0.1 % longer step), pooled.
+  double floor_rms = 0.0;
+  {
+    double sq = 0.0;
+    int n = 0;
+    for (const auto& s : sums)
+      if (s.v->group == "perturbation") { sq += s.err_rms * s.err_rms * s.n; n += s.n; }
+    floor_rms = n ? std::sqrt(sq / n) : 0.0;
+    std::printf("chaotic floor: rms %.2f %% over %d perturbed replicas\n", 100 * floor_rms, n);
+  }
   if (!no_plot) {
     // gnuplot: error (max over replicas, floored at 1e-4 %) against crushing particle-steps.
     const fs::path tmp = fs::temp_directory_path() / ("powdem-numerics-" + std::to_string(::getpid()));
@@ -519,19 +542,24 @@ int main(int argc, char** argv) {
       std::ofstream dat(tmp / "all.dat"), fr(tmp / "front.dat");
       for (const auto& s : sums)
         if (!s.failed && s.v->name != "reference")
-          dat << fmt(s.psteps) << ' ' << fmt(std::max(1e-4, 100 * s.err_max)) << ' ' << s.v->name << '\n';
+          dat << fmt(s.psteps) << ' ' << fmt(std::max(1e-2, 100 * s.err_rms)) << ' ' << s.v->name << "(" << s.n << ")\n";
       for (const auto* s : front)
-        if (s->v->name != "reference") fr << fmt(s->psteps) << ' ' << fmt(std::max(1e-4, 100 * s->err_max)) << '\n';
+        if (s->v->name != "reference") fr << fmt(s->psteps) << ' ' << fmt(std::max(1e-2, 100 * s->err_rms)) << '\n';
       std::ofstream gp(tmp / "plot.gp");
       gp << "set terminal pngcairo size 1100,750 font ',10'\n"
          << "set output '" << fs::absolute(png_path).string() << "'\n"
          << "set logscale xy\nset grid\n"
          << "set xlabel 'cost: crushing particle-steps per 500-particle replica'\n"
-         << "set ylabel 'strength error vs reference, max over replicas (%) [0 plotted as 1e-4]'\n"
+         << "set ylabel 'strength error vs reference of the same replica, rms over replicas (%)'\n"
+         << "set key top right\n"
          << "set title 'powdem crushing numerics: error against cost (" << all_cases.size() << " cases, seeds " << seeds_s
          << ")'\n"
          << "set arrow from graph 0, first 1 to graph 1, first 1 nohead dt 2 lc rgb 'dark-green'\n"
          << "set arrow from graph 0, first 5 to graph 1, first 5 nohead dt 2 lc rgb 'orange'\n"
+         << "set label 'chaotic floor (rms of 0.1 %-dt perturbations): " << fmt(100 * floor_rms) << " %' at graph 0.02, first "
+         << fmt(100 * floor_rms * 1.15) << " tc rgb 'purple'\n"
+         << "set arrow from graph 0, first " << fmt(100 * floor_rms) << " to graph 1, first " << fmt(100 * floor_rms)
+         << " nohead lw 2 lc rgb 'purple'\n"
          << "plot '" << (tmp / "all.dat").string() << "' u 1:2 w p pt 7 ps 1.2 lc rgb 'blue' t 'variants', \\\n"
          << "     '' u 1:2:3 w labels offset 0.6,0.6 left font ',8' notitle, \\\n"
          << "     '" << (tmp / "front.dat").string() << "' u 1:2 w lp lw 2 pt 6 ps 2 lc rgb 'red' t 'Pareto front'\n";

@@ -9,7 +9,10 @@ void apply_preset(Numerics& n, const std::string& name) {
   Numerics d;  // "default": the struct's own defaults
   if (name == "default") {
   } else if (name == "fast") {
-    d.loading_rate = 1e-4;
+    // Half the default's steps. The former fast preset (1e-4, 0.3) gave strengths 7-17 %
+    // low on every 100 nm replica measured; this one is within the chaotic replica floor
+    // there. dt_safety 0.4 is not safe: 10 nm agglomerates trip the overlap guard.
+    d.loading_rate = 4e-5;
     d.dt_safety = 0.3;
     d.adaptive_boost = 1.0;
   } else if (name == "reference") {

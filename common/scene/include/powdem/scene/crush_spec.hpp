@@ -26,12 +26,14 @@ struct Material {
 struct Numerics {
   std::string preset = "default";  // "default" | "fast" | "reference"
   // Time step = dt_safety * sqrt(m_min / k_max) (critical step of the stiffest contact).
-  double dt_safety = 0.2;
+  // 0.3: strengths within the chaotic replica floor of the reference (docs/NUMERICS.md);
+  // 0.4 trips the overlap guard of 10 nm agglomerates within 30 steps.
+  double dt_safety = 0.3;
   // Factor on all masses and inertias. In the dimensionless loading_rate below it changes
   // only the physical time, not the number of steps (see docs/NUMERICS.md).
   double mass_scaling = 1.0;
   // Axial strain rate times the contact time t_c = sqrt(m_min/k_max): the quasi-static
-  // knob. Steps to strain e = e / (loading_rate * dt_safety).
+  // knob. Steps to strain e = e / (loading_rate * dt_safety) (25000 to 0.15 by default).
   double loading_rate = 2e-5;
   // Adaptive loading: the rate may rise up to loading_rate * adaptive_boost while the
   // kinetic/elastic energy ratio stays below energy_ratio_target (1 = constant speed).
