@@ -546,9 +546,11 @@ int main(int argc, char** argv) {
       for (const auto* s : front)
         if (s->v->name != "reference") fr << fmt(s->psteps) << ' ' << fmt(std::max(1e-2, 100 * s->err_rms)) << '\n';
       std::ofstream gp(tmp / "plot.gp");
-      gp << "set terminal pngcairo size 1100,750 font ',10'\n"
+      char floor_txt[32];
+      std::snprintf(floor_txt, sizeof floor_txt, "%.1f", 100 * floor_rms);
+    gp << "set terminal pngcairo noenhanced size 1100,750 font ',10'\n"
          << "set output '" << fs::absolute(png_path).string() << "'\n"
-         << "set logscale xy\nset grid\n"
+         << "set logscale xy\nset grid\nset yrange [0.5:300]\n"
          << "set xlabel 'cost: crushing particle-steps per 500-particle replica'\n"
          << "set ylabel 'strength error vs reference of the same replica, rms over replicas (%)'\n"
          << "set key top right\n"
@@ -556,8 +558,8 @@ int main(int argc, char** argv) {
          << ")'\n"
          << "set arrow from graph 0, first 1 to graph 1, first 1 nohead dt 2 lc rgb 'dark-green'\n"
          << "set arrow from graph 0, first 5 to graph 1, first 5 nohead dt 2 lc rgb 'orange'\n"
-         << "set label 'chaotic floor (rms of 0.1 %-dt perturbations): " << fmt(100 * floor_rms) << " %' at graph 0.02, first "
-         << fmt(100 * floor_rms * 1.15) << " tc rgb 'purple'\n"
+         << "set label 'chaotic floor (rms of 0.1 %-dt perturbations): " << floor_txt << " %' at graph 0.02, first "
+         << fmt(100 * floor_rms * 1.25) << " tc rgb 'purple'\n"
          << "set arrow from graph 0, first " << fmt(100 * floor_rms) << " to graph 1, first " << fmt(100 * floor_rms)
          << " nohead lw 2 lc rgb 'purple'\n"
          << "plot '" << (tmp / "all.dat").string() << "' u 1:2 w p pt 7 ps 1.2 lc rgb 'blue' t 'variants', \\\n"
