@@ -179,6 +179,7 @@ std::vector<Variant> make_variants(bool quick) {
   if (quick) {
     add("mass=100", "mass_scaling", [](auto& n) { n.mass_scaling = 100; });
     add("stop", "stop_at_strength", [](auto& n) { n.stop_at_strength = true; });
+    add("base_dt+0.1%", "perturbation", [](auto& n) { n.dt_safety = 0.2002; });
     return v;
   }
   for (double lr : {1e-5, 4e-5, 1e-4, 2e-4})
@@ -531,7 +532,7 @@ int main(int argc, char** argv) {
     int n = 0;
     for (const auto& s : sums)
       if (s.v->group == "perturbation") { sq += s.err_rms * s.err_rms * s.n; n += s.n; }
-    floor_rms = n ? std::sqrt(sq / n) : 0.0;
+    floor_rms = n ? std::sqrt(sq / n) : 1e-4;
     std::printf("chaotic floor: rms %.2f %% over %d perturbed replicas\n", 100 * floor_rms, n);
   }
   if (!no_plot) {
