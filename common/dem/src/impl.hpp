@@ -58,7 +58,6 @@ struct System::Impl {
   void pair_forces();
   void platen_forces();
   void gather(bool kick);
-  void resize_history(std::size_t n);
 };
 
 }  // namespace powdem::dem

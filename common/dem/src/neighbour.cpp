@@ -28,16 +28,6 @@ struct Grid {
 };
 }  // namespace
 
-void System::Impl::resize_history(std::size_t n) {
-  tang.assign(n, Vec3::Zero());
-  if (phys.bonds) {
-    bstate.assign(n, BondState::None);
-    dref.assign(n, 0.0);
-    thetaT.assign(n, Vec3::Zero());
-    thetaN.assign(n, 0.0);
-  }
-}
-
 void System::Impl::build() {
   const std::size_t N = p.size();
   for (auto& x : p.x) dom.wrap(x);

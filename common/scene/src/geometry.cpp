@@ -40,7 +40,6 @@ std::vector<GapPair> near_pairs(const std::vector<Vec3>& x, const std::vector<do
           std::array<int, 3> q{ci[i][0] + dx, ci[i][1] + dy, ci[i][2] + dz};
           bool ok = true;
           for (int k = 0; k < 3; ++k) {
-            if (n[k] == 1 && (dx | dy | dz) != 0 && q[k] != ci[i][k]) { ok = ok && false; }
             if (q[k] < 0 || q[k] >= n[k]) {
               if (per) q[k] = (q[k] + n[k]) % n[k]; else ok = false;
             }
@@ -49,7 +48,7 @@ std::vector<GapPair> near_pairs(const std::vector<Vec3>& x, const std::vector<do
           for (auto j : cells[(std::size_t(q[2]) * n[1] + q[1]) * n[0] + q[0]])
             if (j > i) js.push_back(j);
         }
-    std::sort(js.begin(), js.end());
+    std::sort(js.begin(), js.end());  // small periodic grids visit a cell more than once
     js.erase(std::unique(js.begin(), js.end()), js.end());
     for (auto j : js) {
       Vec3 d = x[j] - x[i];

@@ -123,9 +123,6 @@ struct SolidBridge {
     if (rhs_T < 0.0 || T2 * (inv_area * iR2) * (inv_area * iR2) > rhs_T * rhs_T) return BreakMode::Shear;
     return BreakMode::None;
   }
-  BreakMode check(double N_b, double T_b, double M_N, double M_T, double R) const {
-    return check_squared(N_b, T_b * T_b, M_N, M_T * M_T, 1.0 / R);
-  }
 };
 
 // Linear viscous contact damping, c = 2 beta sqrt(m* k): acts on relative velocities only,
