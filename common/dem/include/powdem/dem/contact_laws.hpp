@@ -111,8 +111,7 @@ struct SolidBridge {
   //   sigma_N = -N_b / (4 pi a*^2 R*^2) + |M_T| / (2 pi a*^3 R*^3)
   //   sigma_T = |T_b| / (4 pi a*^2 R*^2) + |M_N| / (4 pi a*^3 R*^3)
   // Tensile mode is checked first (a bridge failing both ways is recorded as tensile).
-  // Squared magnitudes are taken (T2 = |T_b|^2, MT2 = |M_T|^2) so no square root is needed
-  // unless a bridge is close to failing.
+  // Compared on squared magnitudes (T2 = |T_b|^2, MT2 = |M_T|^2): no square root.
   // inv_R = 1 / R*.
   [[gnu::always_inline]] BreakMode check_squared(double N_b, double T2, double M_N, double MT2, double inv_R) const {
     const double iR2 = inv_R * inv_R, iR3 = iR2 * inv_R;
