@@ -70,3 +70,59 @@ TEST(Integration, StableStepKeepsEnergyBoundedUnderLoad) {
   EXPECT_TRUE(std::isfinite(e.kinetic + e.elastic));
   EXPECT_LT(s.max_overlap_ratio(), 0.25);
 }
+
+namespace {
+// Two free spheres far apart in a 2 um box; the second flies out along +x at speed v.
+dem::System escaping_pair(double v, bool freeze) {
+  const double R = 50e-9;
+  std::vector<Vec3> x{Vec3(0, 0, 0), Vec3(1.5e-6, 0, 0)};
+  std::vector<double> r{R, R};
+  auto p = dem::Particles::spheres(x, r, 6000.0, 1.0);
+  dem::Guards g;
+  g.freeze_escaped = freeze;
+  dem::System s(std::move(p), test::open_domain(2e-6), test::material(false), dem::Physics{false, false, false, true},
+                10e-9, g);
+  s.set_time_step(1e-10);
+  s.particles().v[1] = Vec3(v, 0, 0);
+  s.particles().w[1] = Vec3(0, 0, 1e6);
+  return s;
+}
+}  // namespace
+
+TEST(Integration, EscapedParticleIsFrozenWhereItLeft) {
+  // 10 m/s: 1e-9 m per step, out of the box (x > 2 um) after ~500 steps.
+  auto s = escaping_pair(10.0, true);
+  s.run(2000);
+  ASSERT_EQ(s.escaped().size(), 1u);
+  EXPECT_EQ(s.escaped()[0], 1u);
+  const auto& p = s.particles();
+  EXPECT_EQ(p.v[1].norm(), 0.0);
+  EXPECT_EQ(p.w[1].norm(), 0.0);
+  // Frozen within one step of the boundary, and it stays there.
+  EXPECT_GT(p.x[1].x(), 2e-6);
+  EXPECT_LT(p.x[1].x(), 2e-6 + 2e-9);
+  const Vec3 where = p.x[1];
+  s.run(100);
+  EXPECT_EQ(s.particles().x[1], where);
+  const auto e = s.energies();
+  EXPECT_EQ(e.kinetic, 0.0);  // no NaN from the infinite inertia
+}
+
+TEST(Integration, EscapeStopsTheRunWithoutFreezing) {
+  auto s = escaping_pair(10.0, false);
+  EXPECT_THROW(s.run(2000), dem::NumericalError);
+}
+
+TEST(Integration, FastEscapeIsABlowUp) {
+  // Wave speed sqrt(E / rho) = 5.8 km/s; the limit 0.05 of it is 290 m/s.
+  auto s = escaping_pair(400.0, true);
+  try {
+    s.run(2000);
+    FAIL() << "a particle leaving at 400 m/s was frozen";
+  } catch (const dem::NumericalError& e) {
+    EXPECT_NE(std::string(e.what()).find("blow-up"), std::string::npos) << e.what();
+  }
+  auto slow = escaping_pair(250.0, true);
+  EXPECT_NO_THROW(slow.run(200));
+  EXPECT_EQ(slow.escaped().size(), 1u);
+}

@@ -49,6 +49,8 @@ struct System::Impl {
 
   std::vector<Vec3> x_ref;         // positions at the last build
   std::vector<BreakEvent> breaks;
+  std::vector<std::uint8_t> frozen;     // left the domain and frozen (Guards::freeze_escaped)
+  std::vector<std::uint32_t> escaped;   // the frozen ones, in order
 
   void build();                    // neighbour.cpp
   void build_csr();

@@ -52,6 +52,20 @@ void System::Impl::build() {
     g.n[k] = std::max(1, std::min(int(L / cut), 1 << 10));
     g.size[k] = L > 0 ? L / g.n[k] : cut;
   }
+  // Particles far from the rest on an open axis (thrown off, frozen after escaping) would
+  // make the grid mostly empty cells: coarser cells on the open axes keep it O(N). The
+  // pair list does not depend on the grid (candidates are sorted per particle).
+  const double budget = std::max(64.0, 16.0 * double(N));
+  const double cells = double(g.n[0]) * g.n[1] * g.n[2];
+  const int open_axes = int(!dom.periodic[0]) + int(!dom.periodic[1]) + int(!dom.periodic[2]);
+  if (cells > budget && open_axes > 0) {
+    const double f = std::pow(cells / budget, 1.0 / open_axes);
+    for (int k = 0; k < 3; ++k) {
+      if (dom.periodic[k]) continue;
+      g.n[k] = std::max(1, int(g.n[k] / f));
+      g.size[k] = (hi[k] - lo[k]) / g.n[k];
+    }
+  }
   g.lo = lo;
   const int ncell = g.n[0] * g.n[1] * g.n[2];
 

@@ -19,6 +19,7 @@ System::System(Particles particles, Domain domain, Material material, Physics ph
   s.skin = skin;
   s.guards = guards;
   if (skin <= 0.0) throw std::invalid_argument("neighbour skin must be > 0");
+  s.frozen.assign(s.p.size(), 0);
   for (std::size_t i = 0; i < s.p.size(); ++i)
     if (!(s.p.r[i] > 0.0) || !(s.p.m[i] > 0.0))
       throw std::invalid_argument("particle " + std::to_string(i) + " has a non-positive radius or mass");
@@ -150,7 +151,11 @@ void System::Impl::gather(bool kick) {
   const auto nplat = s.platens.size();
   std::size_t first_bad = std::numeric_limits<std::size_t>::max();
   const bool check_dom = s.guards.check_domain;
-#pragma omp parallel reduction(min : first_bad)
+  const bool freeze = s.guards.freeze_escaped;
+  // (escape_speed_limit x wave speed)^2 = limit^2 E V / m: compared per particle.
+  const double esc2 = s.guards.escape_speed_limit * s.guards.escape_speed_limit * s.mat.E * 4.0 / 3.0 * dem::pi;
+  int leaving = 0;
+#pragma omp parallel reduction(min : first_bad) reduction(+ : leaving)
   {
   flush_denormals();
 #pragma omp for schedule(static)
@@ -180,8 +185,28 @@ void System::Impl::gather(bool kick) {
       if (kick) p.w[i] += half * p.inv_I[i] * T;
     }
     const double probe = p.x[i].sum() + p.v[i].sum() + p.w[i].sum();
-    if (!std::isfinite(probe) || (check_dom && !s.dom.inside(p.x[i]))) first_bad = std::min(first_bad, i);
+    if (!std::isfinite(probe)) {
+      first_bad = std::min(first_bad, i);
+    } else if (check_dom && !s.frozen[i] && !s.dom.inside(p.x[i])) {
+      const double r3 = p.r[i] * p.r[i] * p.r[i];
+      if (freeze && p.v[i].squaredNorm() * p.m[i] < esc2 * r3) ++leaving;
+      else first_bad = std::min(first_bad, i);
+    }
   }
+  }
+  if (leaving > 0 && first_bad == std::numeric_limits<std::size_t>::max()) {
+    // Serial and in index order: deterministic whatever the thread count.
+    for (std::size_t i = 0; i < N; ++i) {
+      if (s.frozen[i] || s.dom.inside(p.x[i])) continue;
+      s.frozen[i] = 1;
+      s.escaped.push_back(std::uint32_t(i));
+      p.v[i].setZero();
+      p.w[i].setZero();
+      p.f[i].setZero();
+      p.t[i].setZero();
+      p.inv_m[i] = 0.0;
+      p.inv_I[i] = 0.0;
+    }
   }
   if (first_bad != std::numeric_limits<std::size_t>::max()) {
     const std::size_t i = first_bad;
@@ -190,7 +215,10 @@ void System::Impl::gather(bool kick) {
     if (!std::isfinite(p.x[i].sum())) os << " position is not finite";
     else if (!std::isfinite(p.v[i].sum())) os << " velocity is not finite";
     else if (!std::isfinite(p.w[i].sum())) os << " angular velocity is not finite";
-    else os << " left the domain at (" << p.x[i].transpose() << ") (ejected, or a numerical blow-up)";
+    else {
+      os << " left the domain at (" << p.x[i].transpose() << ") at speed " << p.v[i].norm() << " m/s";
+      os << (freeze ? " (faster than the escape limit: a numerical blow-up)" : " (ejected, or a numerical blow-up)");
+    }
     if (!std::isfinite(probe_of(p, i))) os << " (numerical blow-up: time step too large for the contact stiffness?)";
     throw NumericalError(os.str());
   }
@@ -237,6 +265,7 @@ double System::time() const { return impl_->t; }
 std::size_t System::pair_count() const { return impl_->pi.size(); }
 long long System::rebuild_count() const { return impl_->rebuilds; }
 double System::max_overlap_ratio() const { return impl_->max_ov; }
+const std::vector<std::uint32_t>& System::escaped() const { return impl_->escaped; }
 const std::vector<BreakEvent>& System::break_log() const { return impl_->breaks; }
 
 std::vector<int> System::coordination() const {
@@ -274,7 +303,7 @@ Energies System::energies() const {
   const auto& p = s.p;
   for (std::size_t i = 0; i < p.size(); ++i) {
     e.kinetic += 0.5 * p.m[i] * p.v[i].squaredNorm();
-    if (s.phys.rotation) e.kinetic += 0.5 / p.inv_I[i] * p.w[i].squaredNorm();
+    if (s.phys.rotation && p.inv_I[i] > 0.0) e.kinetic += 0.5 / p.inv_I[i] * p.w[i].squaredNorm();
   }
   const double E = s.mat.E, nu = s.mat.nu;
   const HertzDMT<false> hz{E / (2.0 * (1.0 - nu * nu)), 0.0};

@@ -63,7 +63,12 @@ json result_json(const scene::CrushSpec& spec, const scene::CrushResult& r, cons
   j["relative_density"] = r.relative_density;
   j["coordination"] = r.coordination;
   j["quasi_static"] = r.quasi_static;
+  j["force_imbalance_mean"] = r.mean_force_imbalance;
+  j["force_imbalance_max"] = r.max_force_imbalance;
   j["energy_ratio_max"] = r.max_energy_ratio;
+  j["inertial_number"] = r.inertial_number;
+  j["max_overlap"] = r.max_overlap;
+  j["escaped"] = r.escaped;
   j["steps"] = r.steps;
   j["wall_seconds"] = r.wall_seconds;
   j["particle_steps_per_second"] = r.particle_steps_per_second;
@@ -85,7 +90,9 @@ json result_json(const scene::CrushSpec& spec, const scene::CrushResult& r, cons
                         {"sample_radius", r.sample_radius}, {"sample_height", r.sample_height},
                         {"prep_seconds", r.prep_seconds}, {"shrink", r.preparation.shrink},
                         {"relax_steps", r.preparation.relax_steps}, {"relaxed", r.preparation.relaxed},
-                        {"relax_energy_ratio", r.preparation.relax_ratio}, {"mean_a_star", r.preparation.mean_a_star}};
+                        {"relax_energy_ratio", r.preparation.relax_ratio}, {"mean_a_star", r.preparation.mean_a_star},
+                        {"overlaps_limited", r.preparation.overlaps_limited},
+                        {"initial_max_overlap", r.preparation.initial_max_overlap}};
   if (packing) j["packing"] = {{"particles", packing->x.size()}, {"fraction", packing->fraction}, {"coordination", packing->coordination}};
   j["spec"] = crush_spec_to_json(spec);
   return j;
@@ -93,13 +100,16 @@ json result_json(const scene::CrushSpec& spec, const scene::CrushResult& r, cons
 
 std::string curve_csv(const scene::CrushResult& r) {
   CurveTable t;
-  std::vector<double> c[7];
+  constexpr int K = 9;
+  std::vector<double> c[K];
   for (const auto& p : r.curve) {
     c[0].push_back(p.strain); c[1].push_back(p.stress); c[2].push_back(p.breaks_tensile); c[3].push_back(p.breaks_shear);
-    c[4].push_back(p.coordination); c[5].push_back(p.energy_ratio); c[6].push_back(double(p.step));
+    c[4].push_back(p.coordination); c[5].push_back(p.energy_ratio); c[6].push_back(p.force_imbalance);
+    c[7].push_back(p.max_overlap); c[8].push_back(double(p.step));
   }
-  const char* names[7] = {"strain", "stress", "breaks_tensile", "breaks_shear", "coordination", "energy_ratio", "step"};
-  for (int k = 0; k < 7; ++k) t.add_column(names[k], c[k]);
+  const char* names[K] = {"strain", "stress", "breaks_tensile", "breaks_shear", "coordination",
+                          "energy_ratio", "force_imbalance", "max_overlap", "step"};
+  for (int k = 0; k < K; ++k) t.add_column(names[k], c[k]);
   return format_curve_csv(t);
 }
 

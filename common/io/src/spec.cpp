@@ -50,7 +50,7 @@ scene::Numerics parse_numerics(const json& n) {
   take(n, "stop_at_strength", out.stop_at_strength);
   take(n, "curve_points", out.curve_points);
   take(n, "max_overlap", out.max_overlap);
-  take(n, "quasi_static_max", out.quasi_static_max);
+  take(n, "imbalance_max", out.imbalance_max);
   return out;
 }
 
@@ -97,7 +97,7 @@ nlohmann::json crush_spec_to_json(const scene::CrushSpec& s) {
         {"energy_ratio_target", n.energy_ratio_target}, {"skin", n.skin}, {"damping", n.damping},
         {"rotations", n.rotations}, {"stop_at_strength", n.stop_at_strength},
         {"curve_points", n.curve_points}, {"max_overlap", n.max_overlap},
-        {"quasi_static_max", n.quasi_static_max}}},
+        {"imbalance_max", n.imbalance_max}}},
   };
   if (!s.name.empty()) out["name"] = s.name;
   if (!s.sample.sample_file.empty()) out["sample"]["sample_file"] = s.sample.sample_file;

@@ -50,6 +50,9 @@ dem::System make_crush_system(const CrushSpec& spec, const Sample& s, CrushSetup
   dom.hi = Vec3::Constant(4.0 * setup.sample_radius);
   dem::Guards guards;
   guards.max_overlap = num.max_overlap;
+  // Fragments thrown out of the +-4 R_s box after fracture are frozen where they left
+  // (they can no longer touch the sample or the platens); a fast escape is a blow-up.
+  guards.freeze_escaped = true;
   dem::System sys(std::move(parts), dom, engine_material(spec.material, num.damping), ph, num.skin * d_mean, guards);
   double z_lo = 0.0, z_hi = 0.0;
   for (std::size_t i = 0; i < N; ++i) {
@@ -112,11 +115,28 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   std::vector<double> strain_v, stress_v, breaks_v;
   const long long check_every = 100;
 
+  // Interval sums of the axial platen forces (top pushed up, bottom down) and the largest
+  // overlap since the previous curve point.
+  double sum_top = 0.0, sum_bottom = 0.0, interval_overlap = 0.0;
+  long long interval_steps = 0;
+  auto accumulate = [&] {
+    const auto& pl = sys.platens();
+    sum_top += pl[1].force.z();
+    sum_bottom += pl[0].force.z();
+    interval_overlap = std::max(interval_overlap, sys.max_overlap_ratio());
+    ++interval_steps;
+  };
   auto record = [&](double strain) {
     CurvePoint pt;
     pt.strain = strain;
-    const auto& pl = sys.platens();
-    pt.stress = 0.5 * (pl[1].force.z() - pl[0].force.z()) / area;  // top pushed up, bottom down
+    const double n = double(std::max(1LL, interval_steps));
+    const double top = sum_top / n, bottom = sum_bottom / n;
+    pt.stress = 0.5 * (top - bottom) / area;
+    pt.force_imbalance = top - bottom > 0.0 ? std::abs(top + bottom) / (top - bottom) : 0.0;
+    pt.max_overlap = interval_overlap;
+    out.max_overlap = std::max(out.max_overlap, interval_overlap);
+    sum_top = sum_bottom = interval_overlap = 0.0;
+    interval_steps = 0;
     const auto& log = sys.break_log();
     for (; breaks_seen < log.size(); ++breaks_seen)
       (log[breaks_seen].mode == dem::BreakMode::Tensile ? pt.breaks_tensile : pt.breaks_shear)++;
@@ -136,6 +156,7 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
     sys.platens()[0].velocity = Vec3(0, 0, v);
     sys.platens()[1].velocity = Vec3(0, 0, -v);
     sys.step();
+    accumulate();
     approach += 2.0 * v * out.time_step;
     strain = approach / H0;
     if (sys.step_count() % check_every == 0) {
@@ -190,13 +211,32 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
     out.strength = st.max_stress;
     out.strain_at_strength = st.strain_at_max;
   }
+  double imbalance_sum = 0.0;
+  int imbalance_n = 0;
   for (const auto& p : out.curve) {
     out.breaks_tensile += p.breaks_tensile;
     out.breaks_shear += p.breaks_shear;
-    if (p.strain <= out.strain_at_strength + 1e-12 && p.strain >= 0.01)
+    if (p.strain <= out.strain_at_strength + 1e-12 && p.strain >= 0.01) {
       out.max_energy_ratio = std::max(out.max_energy_ratio, p.energy_ratio);
+      // Imbalance is relative to the load: where the sample carries little (the first
+      // contacts) it says nothing about the strength.
+      if (p.stress >= 0.1 * out.strength) {
+        out.max_force_imbalance = std::max(out.max_force_imbalance, p.force_imbalance);
+        imbalance_sum += p.force_imbalance;
+        ++imbalance_n;
+      }
+    }
   }
-  out.quasi_static = out.max_energy_ratio <= num.quasi_static_max;
+  // The mean, not the maximum: single rearrangement bursts dominate any maximum (energy
+  // ratio or imbalance) whatever the loading rate; the mean follows the inertial number
+  // (docs/CRUSHING.md, "Quasi-static check").
+  out.mean_force_imbalance = imbalance_n ? imbalance_sum / imbalance_n : 0.0;
+  out.quasi_static = out.mean_force_imbalance <= num.imbalance_max;
+  out.escaped = sys.escaped().size();
+  if (out.strength > 0.0) {
+    const double rho = spec.material.density * num.mass_scaling;
+    out.inertial_number = base_rate * d_mean * std::sqrt(rho / out.strength);
+  }
   if (observer.snapshot) observer.snapshot(strain, sys);
   out.wall_seconds = seconds_since(t0);
   out.particle_steps_per_second = out.wall_seconds > 0 ? double(N) * out.steps / out.wall_seconds : 0.0;

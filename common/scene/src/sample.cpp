@@ -86,25 +86,60 @@ dem::Domain open_box(const Sample& s) {
 }
 }  // namespace
 
+namespace {
+int limit_overlaps(Sample& s, double h_cap, double& worst_before) {
+  // Gauss-Seidel sweeps over the overlapping pairs: each pair deeper than h_cap is pushed
+  // apart symmetrically along its centre line to h_cap (the packing's overlap removal,
+  // with a non-zero target). Converges in a few sweeps for overlaps of a few per cent.
+  int pushed = 0;
+  worst_before = 0.0;
+  for (int sweep = 0; sweep < 200; ++sweep) {
+    double worst = 0.0;
+    for (const auto& gp : near_pairs(s.x, s.r, -h_cap)) {
+      Vec3 dx = s.x[gp.b] - s.x[gp.a];
+      const double dist = dx.norm(), h = s.r[gp.a] + s.r[gp.b] - dist;
+      if (h <= h_cap || dist <= 0.0) continue;
+      worst = std::max(worst, h);
+      const Vec3 push = (0.5 * (h - h_cap) / dist) * dx;
+      s.x[gp.a] -= push;
+      s.x[gp.b] += push;
+      ++pushed;
+    }
+    if (sweep == 0) worst_before = worst;
+    if (worst <= h_cap * 1.01) break;
+  }
+  return pushed;
+}
+}  // namespace
+
 Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numerics& num, bool approach) {
   Preparation out;
   out.sample = s;
   const double d = mean_diameter(s), Rs = 0.25 * d;  // R* of two mean spheres
   const double w = 2.0 * m.gamma;
-  if (w > 0.0 && approach) {
+  double h_e = 0.0;
+  if (w > 0.0) {
     const double a_e = std::cbrt(3.0 * dem::pi * w * Rs * Rs * (1.0 - m.nu * m.nu) / m.E);
-    const double h_e = a_e * a_e / Rs;
+    h_e = a_e * a_e / Rs;
+  }
+  if (approach && h_e > 0.0) {
     out.shrink = 1.0 - h_e / d;
     scale_positions(out.sample, out.shrink);
   }
+  // Particles that start deeper than a few equilibrium indentations (a sample from another
+  // code, or a hand-made one) store elastic energy that the relaxation would release as
+  // a burst, throwing surface particles off: such pairs are first brought geometrically to
+  // 2 h_e (1e-3 d without adhesion), then relaxed dynamically.
+  const double h_cap = std::max(2.0 * h_e, 1e-3 * d);
+  out.overlaps_limited = limit_overlaps(out.sample, h_cap, out.initial_max_overlap);
   // Relaxation to rest: adhesion, friction, strong contact damping, no platens.
   auto mat = engine_material(m, 0.5);
   dem::Physics ph{w > 0.0, m.mu > 0.0, false, num.rotations};
   auto parts = dem::Particles::spheres(out.sample.x, out.sample.r, m.density, 1.0);
-  // A rattler (a particle with no contact) may drift while the rest settles: no domain
-  // guard here; rattlers are put back where they were (below).
+  // A rattler (a particle with no contact) may drift while the rest settles, or be thrown
+  // off: it is frozen if it leaves the +-4 R_s box, and put back where it was (below).
   dem::Guards guards;
-  guards.check_domain = false;
+  guards.freeze_escaped = true;
   guards.max_overlap = num.max_overlap;
   dem::System sys(std::move(parts), open_box(out.sample), mat, ph, num.skin * d, guards);
   const double t_c = sys.contact_time();

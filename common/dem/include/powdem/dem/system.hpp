@@ -50,6 +50,12 @@ struct BreakEvent {
 struct Guards {
   double max_overlap = 0.25;   // overlap / smaller radius beyond which the run stops
   bool check_domain = true;    // open axes: a particle outside Domain [lo, hi] stops the run
+  // Open axes: a particle that leaves the Domain with a finite state slower than
+  // escape_speed_limit x its (mass-scaled) elastic wave speed sqrt(E / rho) is frozen
+  // (velocity zero, infinite mass: out of the dynamics, kept in place, reported by
+  // escaped()) instead of stopping the run. Faster, it is a numerical blow-up.
+  bool freeze_escaped = false;
+  double escape_speed_limit = 0.05;
 };
 
 struct Energies {
@@ -118,6 +124,9 @@ class System {
   std::size_t pair_count() const;                 // pairs in the Verlet list
   long long rebuild_count() const;
   double max_overlap_ratio() const;               // largest overlap / smaller radius (last step)
+  // Particles frozen after leaving the domain (Guards::freeze_escaped), in the order they
+  // left (ties by index).
+  const std::vector<std::uint32_t>& escaped() const;
 
   struct Impl;
  private:

@@ -16,11 +16,18 @@ namespace powdem::scene {
 
 struct CurvePoint {
   double strain = 0.0;
-  double stress = 0.0;          // Pa, compression positive (mean of both platens)
+  // Pa, compression positive: mean of both platens, averaged over the steps of the interval
+  // since the previous point (as a load cell does; instantaneous values carry the contact
+  // vibrations).
+  double stress = 0.0;
   int breaks_tensile = 0;       // bridge breaks since the previous point
   int breaks_shear = 0;
   double coordination = 0.0;    // mean contacts per particle
   double energy_ratio = 0.0;    // kinetic / elastic energy
+  // |F_top + F_bottom| / (F_top - F_bottom) of the axial platen forces averaged over the
+  // interval: the net force on the sample relative to the load it carries (0 when static).
+  double force_imbalance = 0.0;
+  double max_overlap = 0.0;     // largest overlap / smaller radius over the interval
   long long step = 0;
 };
 
@@ -49,8 +56,14 @@ struct CrushResult {
   double relative_density = 0.0;           // internal, before crushing
   double coordination = 0.0;               // mean Z before crushing
   double rumpf = 0.0;                      // agglomerates: D Z |N_DMT| / (pi (2R)^2), Eq. 11
+  // Quasi-static: mean_force_imbalance <= numerics.imbalance_max (docs/CRUSHING.md).
   bool quasi_static = true;
-  double max_energy_ratio = 0.0;           // up to the strength
+  double max_energy_ratio = 0.0;           // up to the strength (from strain 0.01)
+  // Curve force_imbalance from strain 0.01 up to the strength, where stress >= 0.1 strength.
+  double mean_force_imbalance = 0.0, max_force_imbalance = 0.0;
+  double inertial_number = 0.0;            // strain rate x d sqrt(rho / strength), scaled mass
+  double max_overlap = 0.0;                // largest overlap / smaller radius of the run
+  std::size_t escaped = 0;                 // particles that left the box (frozen, docs/CRUSHING.md)
   long long steps = 0;
   double strain_reached = 0.0;
   double wall_seconds = 0.0, prep_seconds = 0.0;

@@ -44,8 +44,16 @@ struct Numerics {
   bool rotations = true;           // integrate rotations (off only for mu = 0 studies)
   bool stop_at_strength = false;   // stop once the strength is certain (strength-only jobs)
   int curve_points = 500;          // points on the stress-strain curve
-  double max_overlap = 0.25;       // guard: overlap / min radius above this stops the run
-  double quasi_static_max = 1e-2;  // a run whose energy ratio exceeds this is not quasi-static
+  // Guard against a numerical blow-up: an overlap / min radius above this stops the run.
+  // Not a validity limit of Hertz: 10 nm agglomerates reach 0.34 at the pole contact by
+  // strain 0.12 (a physical indentation; result.json reports max_overlap).
+  double max_overlap = 0.5;
+  // Quasi-static check: the interval-averaged net platen force relative to the load,
+  // |F_top + F_bottom| / (F_top - F_bottom), averaged from strain 0.01 up to the strength
+  // (where the stress is at least 0.1 of it). Above imbalance_max the run is flagged not
+  // quasi-static. Measured (docs/CRUSHING.md): strengths agree with 4x slower loading up
+  // to a mean imbalance of ~0.12 and are biased by inertia from ~0.15 (1 um agglomerates).
+  double imbalance_max = 0.15;
 };
 
 struct SampleSpec {

@@ -34,12 +34,15 @@ struct Preparation {
   bool relaxed = true;           // agglomerates: rest reached (kinetic < 1e-4 elastic)
   double relax_ratio = 0.0;      // kinetic / elastic energy at the end of the relaxation
   double mean_a_star = 0.0;     // aggregates: mean geometric a* = sqrt(h / R*) of bonded pairs
+  int overlaps_limited = 0;      // agglomerates: pair pushes bringing deep overlaps to 2 h_e
+  double initial_max_overlap = 0.0;  // m, deepest overlap before that (after the approach)
 };
 
 // Agglomerate: contacts brought to the DMT equilibrium indentation h_e (MODEL.md:
 // a_e^3 = 3 pi w R*^2 (1-nu^2)/E, h_e = a_e^2/R*) by a homothetic approach of h_e per
-// contact (approach = false: a sample already prepared, e.g. exported), then relaxed with
-// adhesion, friction and damping to rest (N = 0 per contact).
+// contact (approach = false: a sample already prepared, e.g. exported), overlaps deeper
+// than 2 h_e brought geometrically to 2 h_e, then relaxed with adhesion, friction and
+// damping to rest (N = 0 per contact).
 Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numerics& num, bool approach = true);
 
 // Aggregate: homothetic densification until the mean a* over overlapping pairs equals
