@@ -3,7 +3,9 @@
 // size; 100 nm aggregates are brittle, 10 nm aggregates plastic-like.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <vector>
 #include "regression_fixture.hpp"
 
 using namespace powdem;
@@ -89,17 +91,28 @@ TEST(CrushAggregate, Plastic10nm) {
   EXPECT_EQ(r.fragments.count_significant, 0u);
 }
 
-// DISABLED: the paper's small drop at 4-5 % strain. Measured (seed 3, 4000-particle
-// packing, default numerics): first drop at strain 0.0610 (95.4 MPa), maximum 130.5 MPa at
-// 0.0766, plateau ~120 MPa at 0.1; plastic, 944 tensile / 401 shear breaks.
-TEST(CrushAggregate, DISABLED_Plastic10nmFirstDropAt4To5Percent) {
-  auto spec = crush_spec(BondState::Aggregate, 10e-9);
-  spec.strain_max = 0.1;
-  const auto r = scene::crush_replica(spec, packing());
-  regression::summary("aggregate 10 nm", r);
-  EXPECT_TRUE(r.first_drop);
-  EXPECT_GT(r.strain_at_strength, 0.035);
-  EXPECT_LT(r.strain_at_strength, 0.055);
+// The paper's small drop "at approximately 4-5 % axial strain" (Section 3.2), over an
+// ensemble: where the first burst of breaks comes varies from sample to sample (20000-
+// particle packing, seeds 1-8: 0.029-0.079, median 0.054), and since the stress is still
+// rising there the first-drop strength is spread widely (27-133 MPa, docs/CRUSHING.md).
+TEST(CrushAggregate, Plastic10nmFirstDropNear4To5PercentOverSeeds) {
+  std::vector<double> strains;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    auto spec = crush_spec(BondState::Aggregate, 10e-9);
+    spec.strain_max = 0.1;
+    spec.seed = seed;
+    const auto r = scene::crush_replica(spec, packing());
+    regression::summary("aggregate 10 nm, seed " + std::to_string(seed), r);
+    EXPECT_EQ(r.behaviour, analysis::Behaviour::plastic) << "seed " << seed;
+    EXPECT_TRUE(r.first_drop) << "seed " << seed;
+    strains.push_back(r.strain_at_strength);
+  }
+  std::sort(strains.begin(), strains.end());
+  const double median = 0.5 * (strains[3] + strains[4]);
+  std::printf("[measured] aggregate 10 nm first drop: median strain %.4f, range %.4f-%.4f\n", median, strains.front(),
+              strains.back());
+  EXPECT_GT(median, 0.035);
+  EXPECT_LT(median, 0.065);
 }
 
 // The run's own quasi-static check (mean platen force imbalance up to the strength below

@@ -119,13 +119,15 @@ TEST(Sample, AggregateSinteredToMeanAStar03) {
   std::printf("[measured] aggregate 100 nm: %d bonded pairs, %.3f per particle\n", n, 2.0 * n / 500.0);
 }
 
-// DISABLED: prepare_agglomerate stops after 100 blocks of 200 steps whether or not the
-// sample is at rest. Measured (seed 3, 4000-particle packing): at 1 um the kinetic/elastic
-// ratio is 3.5e-4 after 20000 steps and first falls below the 1e-4 target after ~38800
-// steps (10 nm: 800 steps, 100 nm: 3400). The crushing then starts from a sample that is
-// not quite at rest. Enable when the relaxation limit is raised or reported.
-TEST(Sample, DISABLED_AgglomerateRelaxationReachesRestAt1um) {
+// The relaxation runs until the kinetic energy is below 1e-4 of the elastic energy (at most
+// 100000 steps). 1 um is the slowest (least adhesion against inertia): measured 22200 steps
+// (seed 3, 4000-particle packing; 10 nm: 1000, 100 nm: 2000).
+TEST(Sample, AgglomerateRelaxationReachesRestAt1um) {
   const auto s = scene::cut_sample(packing(), 500, regression::kSeed, 1e-6);
   const auto prep = scene::prepare_agglomerate(s, scene::Material{}, scene::Numerics{});
-  EXPECT_LT(prep.relax_steps, 20000);
+  std::printf("[measured] agglomerate 1 um relaxation: %lld steps, kinetic/elastic %.3g\n", prep.relax_steps,
+              prep.relax_ratio);
+  EXPECT_TRUE(prep.relaxed);
+  EXPECT_LE(prep.relax_ratio, 1e-4);
+  EXPECT_LT(prep.relax_steps, 100000);
 }
