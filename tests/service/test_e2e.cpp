@@ -84,7 +84,12 @@ TEST(EndToEnd, TwoWorkersResultsAndWeibull) {
 TEST(EndToEnd, KilledWorkerReplicaIsRequeuedAndStoredOnce) {
   Pool pool;
   Process& victim = pool.add_worker("victim");
-  const long long job = pool.submit(spec(2));
+  // Replicas long enough (~1-2 s each: the default numerics to strain 0.2) that the victim
+  // is still inside its first one when it is killed 300 ms after it started.
+  json s = spec(2);
+  s["crush"]["strain_max"] = 0.2;
+  s["numerics"] = {{"curve_points", 50}};
+  const long long job = pool.submit(s);
   // Wait until the victim is computing (a replica is running), then kill -9.
   ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='running'", 1, 60)) << pool.logs();
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
