@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <vector>
+#include "powdem/io/packing_cache.hpp"
 #include "regression_fixture.hpp"
 
 using namespace powdem;
@@ -33,18 +34,30 @@ TEST(CrushAgglomerate, PeakThenPlateau100nm) {
   EXPECT_GT(r.fragments.largest_fraction, 0.8);
 }
 
-// The paper's agglomerates peak early, then fall to a plateau below the peak (Fig. 3a,
-// 5000 particles). DISABLED: with 500 particles, seed of the fixture and the default
-// numerics, the stress first levels off (9.2 MPa at strain 0.073) and then rises again to
-// its maximum 11.4 MPa at 0.173 (end 8.1 MPa); with 4x slower loading (another seed) the
-// same shape: 8.1 MPa at 0.11, 8.3 at 0.18. A known difference from the paper, reported
-// in the issue note (docs/CRUSHING.md).
-TEST(CrushAgglomerate, DISABLED_PeakBeforeTheEndThenLowerPlateau100nm) {
+// The paper's agglomerates peak early, then fall to a plateau below the peak (Fig. 3a, 5000
+// particles). With 5000 particles (the default 20000-particle packing) this is what we get
+// at 100 nm on every seed tried (1-5: maximum at strain 0.049-0.062, the last 5 % of the
+// curve at 0.77-0.85 of it). With 500 particles it is not reproduced on average: half the
+// sample is surface shell (Z 3.9 against 5.4 inside), platen-contact and rearrangement
+// spikes of +-20-25 % hide the 15-25 % dilatant softening, and hardening as the platen
+// flats grow takes the maximum to 0.15-0.19 on 7 of 12 seeds (docs/CRUSHING.md). ~30-60 s.
+TEST(CrushAgglomerate, PeakThenLowerPlateau100nm5000Particles) {
+  scene::PackingSpec ps;  // the default: 20000 particles, seed 1
+  const auto big = io::load_or_make_packing(ps, regression::cache_dir());
   auto spec = crush_spec(BondState::Agglomerate, 100e-9);
+  spec.particles = 5000;
+  spec.sample.packing_particles = ps.particles;
   spec.strain_max = 0.2;
-  const auto r = scene::crush_replica(spec, packing());
-  EXPECT_LT(r.strain_at_max, 0.8 * spec.strain_max);
-  EXPECT_LT(regression::end_stress(r), 0.95 * r.max_stress);
+  const auto r = scene::crush_replica(spec, big);
+  regression::summary("agglomerate 100 nm, 5000 particles", r);
+  const double end = regression::end_stress(r);
+  std::printf("[measured] agglomerate 100 nm, 5000 particles: end / max %.3f\n", end / r.max_stress);
+  EXPECT_EQ(r.behaviour, analysis::Behaviour::agglomerate);
+  EXPECT_GT(r.strain_at_max, 0.02);
+  EXPECT_LT(r.strain_at_max, 0.1);
+  EXPECT_LT(end, 0.92 * r.max_stress);
+  EXPECT_GT(end, 0.3 * r.max_stress);          // a plateau, not a collapse
+  EXPECT_GT(r.fragments.largest_fraction, 0.8);  // no chunks
 }
 
 TEST(CrushAgglomerate, StrengthRisesAsParticlesShrink) {
