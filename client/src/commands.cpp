@@ -63,7 +63,12 @@ int exit_for_state(const json& s) {
 std::string weibull_text(const json& w) {
   return "Weibull (n = " + std::to_string(w["n"].get<int>()) + "): sigma0 = " + num(w["sigma0"]) +
          " Pa, m = " + num(w["m"], "%.3g") + ", r2 = " + num(w["r2"], "%.4f") +
-         "  (MLE: sigma0 = " + num(w["mle"]["sigma0"]) + " Pa, m = " + num(w["mle"]["m"], "%.3g") + ")";
+         "  (MLE: sigma0 = " + num(w["mle"]["sigma0"]) + " Pa, m = " + num(w["mle"]["m"], "%.3g") + ")" +
+         (w.value("not_quasi_static", 0LL) > 0
+              ? "\n  warning: " + std::to_string(w["not_quasi_static"].get<long long>()) +
+                    " of these replicas flagged themselves not quasi-static (result quasi_static = false: "
+                    "mean platen force imbalance above numerics.imbalance_max; lower numerics.loading_rate)"
+              : std::string());
 }
 
 json wait_for(Connection& c, long long job, bool draw, double timeout_s) {

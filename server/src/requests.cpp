@@ -91,6 +91,7 @@ json Broker::handle_request(const json& body) {
       const auto ls = analysis::fit_weibull(strengths);
       const auto mle = analysis::fit_weibull_mle(strengths);
       return {{"job", job}, {"n", ls.n}, {"sigma0", ls.sigma0}, {"m", ls.m}, {"r2", ls.r2},
+              {"not_quasi_static", store_.not_quasi_static(job)},
               {"method", "least squares, P_f = (i-0.3)/(N+0.4)"},
               {"mle", {{"sigma0", mle.sigma0}, {"m", mle.m}, {"r2", mle.r2}}}};
     } catch (const std::invalid_argument& err) {

@@ -305,6 +305,15 @@ std::vector<double> Store::strengths(long long job) {
   return out;
 }
 
+long long Store::not_quasi_static(long long job) {
+  auto s = db_.prepare(
+      "SELECT COUNT(*) FROM replicas WHERE job_id=?1 AND state='done' AND strength IS NOT NULL "
+      "AND json_extract(result, '$.quasi_static') = 0");
+  s.bind(1, job);
+  s.step();
+  return s.integer(0);
+}
+
 long long Store::queued_count() {
   auto s = db_.prepare("SELECT COUNT(*) FROM replicas WHERE state='queued'");
   s.step();

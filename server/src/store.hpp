@@ -52,6 +52,8 @@ class Store {
   nlohmann::json replicas(long long job);         // index, seed, state, strength, ...
   nlohmann::json curves(long long job);           // index, seed, csv of finished replicas
   std::vector<double> strengths(long long job);
+  // Finished replicas whose result says quasi_static = false (result.schema.json).
+  long long not_quasi_static(long long job);
   std::string replica_state(long long replica);
   long long queued_count();
 

@@ -263,7 +263,8 @@ std::optional<proto::Envelope> ScriptedWorker::expect(proto::Command command, do
 void ScriptedWorker::result(const proto::Envelope& work, double strength) {
   const json result = {{"seed", work.body["index"].get<long long>() + 1000}, {"strength", strength},
                        {"strain_at_strength", 0.01}, {"behaviour", "agglomerate"}, {"fragments", 1},
-                       {"relative_density", 0.62}, {"coordination", 5.5}, {"wall_seconds", 0.0}};
+                       {"relative_density", 0.62}, {"coordination", 5.5}, {"wall_seconds", 0.0},
+                       {"quasi_static", work.body["index"].get<long long>() != 0}};  // replica 0 flags itself
   send(proto::Command::Result, work.job,
        {{"replica", work.body["replica"]}, {"result", result}, {"curve_csv", "strain,stress\n0,0\n0.01," +
                                                                                 std::to_string(strength) + "\n"}});

@@ -102,6 +102,9 @@ TEST(Client, JsonOutputsForScripts) {
   EXPECT_GT(w["sigma0"].get<double>(), 1e6);
   EXPECT_GT(w["m"].get<double>(), 0);
   EXPECT_GT(w["r2"].get<double>(), 0.8);
+  EXPECT_EQ(w["not_quasi_static"], 1);  // replica 0 of the scripted worker
+  o = client(co, {"weibull", std::to_string(job)});
+  EXPECT_NE(o.out.find("1 of these replicas flagged themselves not quasi-static"), std::string::npos) << o.out;
   o = client(co, {"curves", std::to_string(job), "--out", dir.file("curves")});
   EXPECT_EQ(o.code, 0);
   EXPECT_NE(read_file(dir.file("curves/replica-0003.csv")).find("strain,stress"), std::string::npos);
