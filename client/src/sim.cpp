@@ -1,5 +1,6 @@
 // `powdem sim`: one replica in this process (run_replica), no coordinator.
 #include <cstdio>
+#include <unistd.h>
 #include "client.hpp"
 #include "powdem/io/replica.hpp"
 #include "powdem/io/spec.hpp"
@@ -18,13 +19,20 @@ int cmd_sim(const std::string& spec_file, const std::string& out_dir, const std:
     io::ReplicaOptions options;
     options.out_dir = out_dir;
     options.threads = threads;
-    auto progress = [](const io::ReplicaProgress& p) {
-      std::fprintf(stderr, "\rstrain %.4f / %.4f  (%lld steps) ", p.strain, p.strain_max, p.steps);
+    // A progress line on a terminal only (a log file would get a line per 100 steps).
+    const bool tty = ::isatty(STDERR_FILENO);
+    auto progress = [tty](const io::ReplicaProgress& p) {
+      if (tty) std::fprintf(stderr, "\rstrain %.4f / %.4f  (%lld steps) ", p.strain, p.strain_max, p.steps);
       return true;
     };
     const io::ReplicaOutput out = io::run_replica(spec, options, progress);
-    std::fprintf(stderr, "\n");
+    if (tty) std::fprintf(stderr, "\n");
     std::printf("%s\n", out.result.dump(2).c_str());
+    if (!out.result.value("quasi_static", true))
+      std::fprintf(stderr,
+                   "warning: not quasi-static: mean platen force imbalance %.3g above numerics.imbalance_max "
+                   "(inertial number %.3g); lower numerics.loading_rate\n",
+                   out.result.value("force_imbalance_mean", 0.0), out.result.value("inertial_number", 0.0));
     if (!out_dir.empty()) std::printf("written to %s\n", out_dir.c_str());
     return kOk;
   } catch (const io::SpecError& e) {
