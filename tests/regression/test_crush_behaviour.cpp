@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <vector>
 #include "powdem/io/packing_cache.hpp"
@@ -154,4 +155,28 @@ TEST(CrushQuasiStatic, FastLoadingIsFlagged) {
               r.inertial_number);
   EXPECT_FALSE(r.quasi_static);
   EXPECT_GT(r.inertial_number, 0.03);
+}
+
+// numerics.inertial_number: the loading rate follows the sample's Rumpf strength, so every
+// size is loaded at the same inertial number. Measured (test packing, seed 3, to 0.12,
+// I = 0.003): 10 nm 3972 steps (the default rate takes 20000), 100 nm 14375, 1 um 50079;
+// mean imbalance 0.049, 0.052, 0.114; inertial number at the strength 0.0043-0.0056.
+TEST(CrushQuasiStatic, InertialNumberLoadingAcrossSizes) {
+  const double target = 0.003;
+  for (double d : {10e-9, 100e-9, 1e-6}) {
+    auto spec = crush_spec(BondState::Agglomerate, d);
+    spec.strain_max = 0.12;
+    spec.numerics.inertial_number = target;
+    const auto r = scene::crush_replica(spec, packing());
+    regression::summary("inertial-number loading", r);
+    std::printf("[measured] inertial-number loading, %g m: loading_rate %.3g, steps %lld, mean imbalance %.4f, "
+                "inertial number at the strength %.3g\n",
+                d, r.loading_rate_used, r.steps, r.mean_force_imbalance, r.inertial_number);
+    EXPECT_TRUE(r.quasi_static) << d;
+    // At the strength the inertial number is the target times sqrt(rumpf / strength):
+    // agglomerates reach 0.3-0.4 of Rumpf.
+    EXPECT_GT(r.inertial_number, target);
+    EXPECT_LT(r.inertial_number, 3.0 * target);
+    EXPECT_NEAR(r.inertial_number, target * std::sqrt(r.rumpf / r.strength), 1e-9 + 1e-6 * target);
+  }
 }

@@ -22,4 +22,10 @@ double rumpf_agglomerate_strength(double relative_density, double coordination, 
   return rumpf_strength(relative_density, coordination, dmt_pull_off_force(surface_energy, r, r), diameter);
 }
 
+double rumpf_aggregate_strength(double relative_density, double coordination, double sigma_b, double a_star,
+                                double diameter) {
+  const double a_b = a_star * 0.25 * diameter;  // a* R*, R* = R/2 = d/4
+  return rumpf_strength(relative_density, coordination, sigma_b * std::numbers::pi * a_b * a_b, diameter);
+}
+
 }  // namespace powdem::analysis

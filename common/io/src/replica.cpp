@@ -87,6 +87,7 @@ json result_json(const scene::CrushSpec& spec, const scene::CrushResult& r, cons
                              {"significant_fragments", b.significant_fragments}, {"largest_fraction", b.largest_fraction},
                              {"by_stress_drop", b.by_stress_drop}, {"by_fragments", b.by_fragments}};
   j["numerics_used"] = {{"time_step", r.time_step}, {"contact_time", r.contact_time}, {"platen_speed", r.platen_speed},
+                        {"loading_rate", r.loading_rate_used},
                         {"sample_radius", r.sample_radius}, {"sample_height", r.sample_height},
                         {"prep_seconds", r.prep_seconds}, {"shrink", r.preparation.shrink},
                         {"relax_steps", r.preparation.relax_steps}, {"relaxed", r.preparation.relaxed},

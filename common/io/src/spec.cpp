@@ -42,6 +42,7 @@ scene::Numerics parse_numerics(const json& n) {
   take(n, "dt_safety", out.dt_safety);
   take(n, "mass_scaling", out.mass_scaling);
   take(n, "loading_rate", out.loading_rate);
+  take(n, "inertial_number", out.inertial_number);
   take(n, "adaptive_boost", out.adaptive_boost);
   take(n, "energy_ratio_target", out.energy_ratio_target);
   take(n, "skin", out.skin);
@@ -93,7 +94,7 @@ nlohmann::json crush_spec_to_json(const scene::CrushSpec& s) {
       {"sample", {{"packing_particles", s.sample.packing_particles}}},
       {"numerics",
        {{"preset", n.preset}, {"dt_safety", n.dt_safety}, {"mass_scaling", n.mass_scaling},
-        {"loading_rate", n.loading_rate}, {"adaptive_boost", n.adaptive_boost},
+        {"loading_rate", n.loading_rate}, {"inertial_number", n.inertial_number}, {"adaptive_boost", n.adaptive_boost},
         {"energy_ratio_target", n.energy_ratio_target}, {"skin", n.skin}, {"damping", n.damping},
         {"rotations", n.rotations}, {"stop_at_strength", n.stop_at_strength},
         {"curve_points", n.curve_points}, {"max_overlap", n.max_overlap},

@@ -94,14 +94,25 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   out.time_step = setup.time_step;
   sys.evaluate();
   out.coordination = mean_coordination(sys);
-  if (!aggregate && spec.material.gamma > 0.0) {
+  if (aggregate) {
+    out.rumpf = analysis::rumpf_aggregate_strength(out.relative_density, out.coordination, spec.material.sigma_b,
+                                                   spec.material.bond_radius, d_mean);
+  } else if (spec.material.gamma > 0.0) {
     out.rumpf = analysis::rumpf_agglomerate_strength(out.relative_density, out.coordination, spec.material.gamma, d_mean);
   }
 
   // Loading: axial strain rate = loading_rate / t_c, split between the two platens;
-  // optionally boosted while the kinetic/elastic energy ratio stays low.
+  // optionally boosted while the kinetic/elastic energy ratio stays low. With
+  // numerics.inertial_number > 0 the rate is set instead from the sample's own strength
+  // scale, the Rumpf estimate sigma_R (known before loading): rate = I / (d sqrt(rho / sigma_R)),
+  // so that every size and bond state is loaded at the same inertial number (docs/CRUSHING.md).
   const double H0 = out.sample_height;
-  const double base_rate = num.loading_rate / out.contact_time;
+  double base_rate = num.loading_rate / out.contact_time;
+  if (num.inertial_number > 0.0 && out.rumpf > 0.0) {
+    const double rho = spec.material.density * num.mass_scaling;
+    base_rate = num.inertial_number / (d_mean * std::sqrt(rho / out.rumpf));
+  }
+  out.loading_rate_used = base_rate * out.contact_time;
   const double area = dem::pi * out.sample_radius * out.sample_radius;
   double boost = 1.0;
   double approach = 0.0;

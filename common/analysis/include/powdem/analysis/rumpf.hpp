@@ -16,4 +16,10 @@ double dmt_pull_off_force(double surface_energy, double r1, double r2);
 double rumpf_agglomerate_strength(double relative_density, double coordination, double surface_energy,
                                   double diameter);
 
+// Eq. 11 for aggregates of identical spheres: N_c = sigma_b pi a_b^2, the tensile strength
+// of one bridge (Eq. 7), a_b = a* R* with R* = R/2. The paper's size transition is where
+// this equals |N_DMT|.
+double rumpf_aggregate_strength(double relative_density, double coordination, double sigma_b, double a_star,
+                                double diameter);
+
 }  // namespace powdem::analysis

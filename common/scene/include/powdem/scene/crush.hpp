@@ -55,7 +55,9 @@ struct CrushResult {
   analysis::FragmentStats fragments;
   double relative_density = 0.0;           // internal, before crushing
   double coordination = 0.0;               // mean Z before crushing
-  double rumpf = 0.0;                      // agglomerates: D Z |N_DMT| / (pi (2R)^2), Eq. 11
+  // Eq. 11, D Z N_c / (pi (2R)^2): agglomerates N_c = |N_DMT|, aggregates sigma_b pi a_b^2.
+  double rumpf = 0.0;
+  double loading_rate_used = 0.0;          // strain rate x t_c actually applied
   // Quasi-static: mean_force_imbalance <= numerics.imbalance_max (docs/CRUSHING.md).
   bool quasi_static = true;
   double max_energy_ratio = 0.0;           // up to the strength (from strain 0.01)

@@ -35,6 +35,10 @@ struct Numerics {
   // Axial strain rate times the contact time t_c = sqrt(m_min/k_max): the quasi-static
   // knob. Steps to strain e = e / (loading_rate * dt_safety) (25000 to 0.15 by default).
   double loading_rate = 2e-5;
+  // > 0: load at this inertial number instead, rate = I / (d sqrt(rho_scaled / sigma_R)),
+  // sigma_R the Rumpf estimate of the sample (Eq. 11; bridges for aggregates). Replaces
+  // loading_rate; without a Rumpf estimate (no adhesion, no bridges) loading_rate is used.
+  double inertial_number = 0.0;
   // Adaptive loading: the rate may rise up to loading_rate * adaptive_boost while the
   // kinetic/elastic energy ratio stays below energy_ratio_target (1 = constant speed).
   double adaptive_boost = 1.0;
