@@ -7,3 +7,6 @@ target_link_libraries(powdem-packing-probe PRIVATE powdem_scene powdem_options p
 
 add_executable(powdem-numerics-study numerics_study.cpp)
 target_link_libraries(powdem-numerics-study PRIVATE powdem_io CLI11::CLI11 powdem_options powdem_warnings)
+
+add_executable(powdem-strength-probe strength_probe.cpp)
+target_link_libraries(powdem-strength-probe PRIVATE powdem_io CLI11::CLI11 powdem_options powdem_warnings)
