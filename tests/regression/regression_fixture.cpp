@@ -18,8 +18,9 @@ const scene::Packing& packing() {
   return p;
 }
 
-scene::CrushSpec crush_spec(scene::BondState state, double diameter) {
+scene::CrushSpec crush_spec(scene::BondState state, double diameter, double strain_max) {
   scene::CrushSpec s;
+  s.strain_max = strain_max;
   s.name = "regression";
   s.bond_state = state;
   s.diameter = diameter;
@@ -52,6 +53,12 @@ std::string summary(const std::string& name, const scene::CrushResult& r) {
   std::printf("%s\n", b);
   std::fflush(stdout);
   return b;
+}
+
+scene::CrushResult run(const std::string& name, const scene::CrushSpec& spec) {
+  auto r = scene::crush_replica(spec, packing());
+  summary(name, r);
+  return r;
 }
 
 }  // namespace powdem::regression

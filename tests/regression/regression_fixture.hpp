@@ -18,12 +18,14 @@ const scene::Packing& packing();
 std::string cache_dir();
 
 // 500 particles, seed kSeed, MODEL.md defaults, from the test packing.
-scene::CrushSpec crush_spec(scene::BondState state, double diameter);
+scene::CrushSpec crush_spec(scene::BondState state, double diameter, double strain_max = 0.2);
 
 // Mean stress of the last `fraction` of the curve.
 double end_stress(const scene::CrushResult& r, double fraction = 0.05);
 // "name: strength ... at ..., max ..., behaviour ..., ..." (printed by the tests: the
 // measured numbers of docs/CRUSHING.md come from these lines).
 std::string summary(const std::string& name, const scene::CrushResult& r);
+// One replica of `spec` cut from the test packing, its summary line printed under `name`.
+scene::CrushResult run(const std::string& name, const scene::CrushSpec& spec);
 
 }  // namespace powdem::regression

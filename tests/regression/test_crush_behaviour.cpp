@@ -12,17 +12,13 @@
 
 using namespace powdem;
 using regression::crush_spec;
-using regression::packing;
 using scene::BondState;
 
 TEST(CrushAgglomerate, PeakThenPlateau100nm) {
-  auto spec = crush_spec(BondState::Agglomerate, 100e-9);
-  spec.strain_max = 0.2;
-  const auto r = scene::crush_replica(spec, packing());
-  regression::summary("agglomerate 100 nm", r);
+  const auto r = regression::run("agglomerate 100 nm", crush_spec(BondState::Agglomerate, 100e-9, 0.2));
   EXPECT_EQ(r.behaviour, analysis::Behaviour::agglomerate);
-  // A plateau clearly above zero (no collapse). Where the peak lies is checked by the
-  // disabled test below.
+  // A plateau clearly above zero (no collapse). Where the peak lies: the 5000-particle test
+  // below (500 particles do not show it reliably).
   const double end = regression::end_stress(r);
   EXPECT_GT(end, 0.2 * r.max_stress);
   // Rumpf (Eq. 11) overestimates: the strength is a fraction of it.
@@ -45,10 +41,9 @@ TEST(CrushAgglomerate, PeakThenPlateau100nm) {
 TEST(CrushAgglomerate, PeakThenLowerPlateau100nm5000Particles) {
   scene::PackingSpec ps;  // the default: 20000 particles, seed 1
   const auto big = io::load_or_make_packing(ps, regression::cache_dir());
-  auto spec = crush_spec(BondState::Agglomerate, 100e-9);
+  auto spec = crush_spec(BondState::Agglomerate, 100e-9, 0.2);
   spec.particles = 5000;
   spec.sample.packing_particles = ps.particles;
-  spec.strain_max = 0.2;
   const auto r = scene::crush_replica(spec, big);
   regression::summary("agglomerate 100 nm, 5000 particles", r);
   const double end = regression::end_stress(r);
@@ -69,11 +64,9 @@ TEST(CrushAgglomerate, StrengthRisesAsParticlesShrink) {
   double s[3];
   const double sizes[3] = {10e-9, 100e-9, 1e-6};
   for (int k = 0; k < 3; ++k) {
-    auto spec = crush_spec(BondState::Agglomerate, sizes[k]);
-    spec.strain_max = 0.1;
-    const auto r = scene::crush_replica(spec, packing());
-    regression::summary("agglomerate " + std::to_string(int(sizes[k] * 1e9 + 0.5)) + " nm", r);
-    s[k] = r.strength;
+    s[k] = regression::run("agglomerate " + std::to_string(int(sizes[k] * 1e9 + 0.5)) + " nm",
+                           crush_spec(BondState::Agglomerate, sizes[k], 0.1))
+               .strength;
   }
   std::printf("[measured] agglomerate strength ratios: 10nm/100nm %.3f, 100nm/1um %.3f\n", s[0] / s[1], s[1] / s[2]);
   EXPECT_GT(s[0] / s[1], 3.0);
@@ -83,10 +76,7 @@ TEST(CrushAgglomerate, StrengthRisesAsParticlesShrink) {
 }
 
 TEST(CrushAggregate, Brittle100nm) {
-  auto spec = crush_spec(BondState::Aggregate, 100e-9);
-  spec.strain_max = 0.1;
-  const auto r = scene::crush_replica(spec, packing());
-  regression::summary("aggregate 100 nm", r);
+  const auto r = regression::run("aggregate 100 nm", crush_spec(BondState::Aggregate, 100e-9, 0.1));
   EXPECT_EQ(r.behaviour, analysis::Behaviour::brittle);
   EXPECT_GE(r.fragments.count_significant, 2u);
   EXPECT_GT(r.breaks_tensile, r.breaks_shear);
@@ -94,10 +84,7 @@ TEST(CrushAggregate, Brittle100nm) {
 }
 
 TEST(CrushAggregate, Plastic10nm) {
-  auto spec = crush_spec(BondState::Aggregate, 10e-9);
-  spec.strain_max = 0.1;
-  const auto r = scene::crush_replica(spec, packing());
-  regression::summary("aggregate 10 nm", r);
+  const auto r = regression::run("aggregate 10 nm", crush_spec(BondState::Aggregate, 10e-9, 0.1));
   EXPECT_EQ(r.behaviour, analysis::Behaviour::plastic);
   EXPECT_TRUE(r.first_drop);
   // A plateau after the drop, not a collapse; no fragments.
@@ -112,11 +99,9 @@ TEST(CrushAggregate, Plastic10nm) {
 TEST(CrushAggregate, Plastic10nmFirstDropNear4To5PercentOverSeeds) {
   std::vector<double> strains;
   for (std::uint64_t seed = 1; seed <= 8; ++seed) {
-    auto spec = crush_spec(BondState::Aggregate, 10e-9);
-    spec.strain_max = 0.1;
+    auto spec = crush_spec(BondState::Aggregate, 10e-9, 0.1);
     spec.seed = seed;
-    const auto r = scene::crush_replica(spec, packing());
-    regression::summary("aggregate 10 nm, seed " + std::to_string(seed), r);
+    const auto r = regression::run("aggregate 10 nm, seed " + std::to_string(seed), spec);
     EXPECT_EQ(r.behaviour, analysis::Behaviour::plastic) << "seed " << seed;
     EXPECT_TRUE(r.first_drop) << "seed " << seed;
     strains.push_back(r.strain_at_strength);
@@ -135,10 +120,7 @@ TEST(CrushAggregate, Plastic10nmFirstDropNear4To5PercentOverSeeds) {
 // is biased by inertia (measured 0.44 MPa at the default rate, 0.64 at 4x, 1.73 at 16x).
 TEST(CrushQuasiStatic, DefaultNumericsAreQuasiStatic) {
   for (auto [state, d] : {std::pair{BondState::Agglomerate, 100e-9}, {BondState::Aggregate, 100e-9}}) {
-    auto spec = crush_spec(state, d);
-    spec.strain_max = 0.1;
-    const auto r = scene::crush_replica(spec, packing());
-    regression::summary("quasi-static check", r);
+    const auto r = regression::run("quasi-static check", crush_spec(state, d, 0.1));
     std::printf("[measured] mean force imbalance %.4f, inertial number %.3g\n", r.mean_force_imbalance,
                 r.inertial_number);
     EXPECT_TRUE(r.quasi_static) << d << " mean force imbalance " << r.mean_force_imbalance;
@@ -146,11 +128,9 @@ TEST(CrushQuasiStatic, DefaultNumericsAreQuasiStatic) {
 }
 
 TEST(CrushQuasiStatic, FastLoadingIsFlagged) {
-  auto spec = crush_spec(BondState::Agglomerate, 1e-6);
-  spec.strain_max = 0.12;
+  auto spec = crush_spec(BondState::Agglomerate, 1e-6, 0.12);
   spec.numerics.loading_rate *= 16.0;
-  const auto r = scene::crush_replica(spec, packing());
-  regression::summary("quasi-static check, 16x faster", r);
+  const auto r = regression::run("quasi-static check, 16x faster", spec);
   std::printf("[measured] mean force imbalance %.4f, inertial number %.3g\n", r.mean_force_imbalance,
               r.inertial_number);
   EXPECT_FALSE(r.quasi_static);
@@ -164,11 +144,9 @@ TEST(CrushQuasiStatic, FastLoadingIsFlagged) {
 TEST(CrushQuasiStatic, InertialNumberLoadingAcrossSizes) {
   const double target = 0.003;
   for (double d : {10e-9, 100e-9, 1e-6}) {
-    auto spec = crush_spec(BondState::Agglomerate, d);
-    spec.strain_max = 0.12;
+    auto spec = crush_spec(BondState::Agglomerate, d, 0.12);
     spec.numerics.inertial_number = target;
-    const auto r = scene::crush_replica(spec, packing());
-    regression::summary("inertial-number loading", r);
+    const auto r = regression::run("inertial-number loading", spec);
     std::printf("[measured] inertial-number loading, %g m: loading_rate %.3g, steps %lld, mean imbalance %.4f, "
                 "inertial number at the strength %.3g\n",
                 d, r.loading_rate_used, r.steps, r.mean_force_imbalance, r.inertial_number);

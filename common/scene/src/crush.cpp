@@ -107,11 +107,11 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   // scale, the Rumpf estimate sigma_R (known before loading): rate = I / (d sqrt(rho / sigma_R)),
   // so that every size and bond state is loaded at the same inertial number (docs/CRUSHING.md).
   const double H0 = out.sample_height;
+  // The inertial time of the sample under a stress sigma: d sqrt(rho_scaled / sigma).
+  const double rho = spec.material.density * num.mass_scaling;
+  auto inertial_time = [&](double sigma) { return d_mean * std::sqrt(rho / sigma); };
   double base_rate = num.loading_rate / out.contact_time;
-  if (num.inertial_number > 0.0 && out.rumpf > 0.0) {
-    const double rho = spec.material.density * num.mass_scaling;
-    base_rate = num.inertial_number / (d_mean * std::sqrt(rho / out.rumpf));
-  }
+  if (num.inertial_number > 0.0 && out.rumpf > 0.0) base_rate = num.inertial_number / inertial_time(out.rumpf);
   out.loading_rate_used = base_rate * out.contact_time;
   const double area = dem::pi * out.sample_radius * out.sample_radius;
   double boost = 1.0;
@@ -123,7 +123,7 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   std::sort(snaps.begin(), snaps.end());
   std::size_t breaks_seen = 0;
   double ratio = 0.0;
-  std::vector<double> strain_v, stress_v, breaks_v;
+  double run_max = 0.0, strain_at_run_max = 0.0;  // for stop_at_strength
   const long long check_every = 100;
 
   // Interval sums of the axial platen forces (top pushed up, bottom down) and the largest
@@ -156,9 +156,7 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
     pt.energy_ratio = e.elastic > 0.0 ? e.kinetic / e.elastic : 0.0;
     pt.step = sys.step_count();
     out.curve.push_back(pt);
-    strain_v.push_back(pt.strain);
-    stress_v.push_back(pt.stress);
-    breaks_v.push_back(pt.breaks_tensile + pt.breaks_shear);
+    if (pt.stress > run_max) { run_max = pt.stress; strain_at_run_max = pt.strain; }
   };
 
   double strain = 0.0;
@@ -191,10 +189,7 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
         // Stop once the strength is certain: the stress has fallen below 3/4 of the
         // maximum so far, at least 0.02 strain after it. A small first drop (plastic
         // aggregates) does not stop the run: those go on to strain_max.
-        double smax = 0.0, emax = 0.0;
-        for (std::size_t q = 0; q < stress_v.size(); ++q)
-          if (stress_v[q] > smax) { smax = stress_v[q]; emax = strain_v[q]; }
-        if (smax > 0.0 && stress_v.back() < 0.75 * smax && strain > emax + 0.02) break;
+        if (run_max > 0.0 && out.curve.back().stress < 0.75 * run_max && strain > strain_at_run_max + 0.02) break;
       }
     }
   }
@@ -202,15 +197,21 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   out.strain_reached = strain;
 
   // Strength, behaviour, fragments.
+  std::vector<double> strain_v, stress_v, breaks_v;
+  for (const auto& p : out.curve) {
+    strain_v.push_back(p.strain);
+    stress_v.push_back(p.stress);
+    breaks_v.push_back(p.breaks_tensile + p.breaks_shear);
+  }
   out.fragments = final_fragments(sys, aggregate);
   const auto st = analysis::analyse_strength(strain_v, stress_v, breaks_v);
   out.max_stress = st.max_stress;
   out.strain_at_max = st.strain_at_max;
   analysis::BehaviourInput bi;
   bi.bonded = aggregate;
-  bi.strain = strain_v;
-  bi.stress = stress_v;
-  bi.breaks = breaks_v;
+  bi.strain = std::move(strain_v);
+  bi.stress = std::move(stress_v);
+  bi.breaks = std::move(breaks_v);
   bi.fragments = out.fragments;
   out.behaviour_details = analysis::classify_behaviour(bi);
   out.behaviour = out.behaviour_details.kind;
@@ -244,10 +245,7 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   out.mean_force_imbalance = imbalance_n ? imbalance_sum / imbalance_n : 0.0;
   out.quasi_static = out.mean_force_imbalance <= num.imbalance_max;
   out.escaped = sys.escaped().size();
-  if (out.strength > 0.0) {
-    const double rho = spec.material.density * num.mass_scaling;
-    out.inertial_number = base_rate * d_mean * std::sqrt(rho / out.strength);
-  }
+  if (out.strength > 0.0) out.inertial_number = base_rate * inertial_time(out.strength);
   if (observer.snapshot) observer.snapshot(strain, sys);
   out.wall_seconds = seconds_since(t0);
   out.particle_steps_per_second = out.wall_seconds > 0 ? double(N) * out.steps / out.wall_seconds : 0.0;

@@ -60,6 +60,31 @@ std::vector<GapPair> near_pairs(const std::vector<Vec3>& x, const std::vector<do
   return out;
 }
 
+OverlapLimitResult limit_overlaps(std::vector<Vec3>& x, const std::vector<double>& r, const OverlapLimit& o,
+                                  double L) {
+  OverlapLimitResult res;
+  for (int sweep = 0; sweep < o.max_sweeps; ++sweep) {
+    double worst = 0.0;
+    for (const auto& gp : near_pairs(x, r, -o.h_max, L)) {
+      Vec3 d = x[gp.b] - x[gp.a];
+      if (L > 0.0) for (int k = 0; k < 3; ++k) d[k] -= L * std::round(d[k] / L);
+      const double dist = d.norm(), h = r[gp.a] + r[gp.b] - dist;
+      if (h <= o.h_max || dist <= 0.0) continue;
+      worst = std::max(worst, h);
+      const Vec3 push = (0.5 * (h - o.h_max + o.margin) / dist) * d;
+      x[gp.a] -= push;
+      x[gp.b] += push;
+      ++res.pushes;
+    }
+    if (sweep == 0) res.worst_before = worst;
+    if (worst < o.stop) break;
+  }
+  if (L > 0.0)
+    for (auto& xi : x)
+      for (int k = 0; k < 3; ++k) xi[k] -= L * std::floor(xi[k] / L);
+  return res;
+}
+
 double solid_fraction_in_sphere(const std::vector<Vec3>& x, const std::vector<double>& r, const Vec3& c, double Rp) {
   double v = 0.0;
   for (std::size_t i = 0; i < x.size(); ++i) {

@@ -63,29 +63,6 @@ void random_gas(const PackingSpec& spec, Rng& rng, double L, std::vector<Vec3>& 
   }
 }
 
-// The jammed network carries small elastic overlaps; turn them into point contacts by
-// pushing overlapping pairs apart along their normal (serial sweeps in pair order, so the
-// result is deterministic) until no overlap exceeds 1e-6 of a diameter.
-void remove_overlaps(std::vector<Vec3>& x, const std::vector<double>& r, double L) {
-  for (int sweep = 0; sweep < 2000; ++sweep) {
-    const auto pairs = near_pairs(x, r, 0.0, L);
-    double worst = 0.0;
-    for (const auto& gp : pairs) {
-      Vec3 d = x[gp.b] - x[gp.a];
-      for (int k = 0; k < 3; ++k) d[k] -= L * std::round(d[k] / L);
-      const double dist = d.norm(), h = r[gp.a] + r[gp.b] - dist;
-      if (h <= 0.0) continue;
-      worst = std::max(worst, h);
-      const Vec3 push = (0.5 * (h + 1e-7) / dist) * d;
-      x[gp.a] -= push;
-      x[gp.b] += push;
-    }
-    if (worst < 1e-6) break;
-  }
-  for (auto& xi : x)
-    for (int k = 0; k < 3; ++k) xi[k] -= L * std::floor(xi[k] / L);
-}
-
 double solid_volume(const std::vector<double>& r) {
   double v = 0.0;
   for (double ri : r) v += 4.0 / 3.0 * dem::pi * ri * ri * ri;
@@ -160,7 +137,9 @@ Packing make_packing(const PackingSpec& spec, const PackingProgress& progress) {
   out.L = L;
   out.x = sys.particles().x;
   out.r = r;
-  remove_overlaps(out.x, out.r, L);
+  // The jammed network carries small elastic overlaps: turned into point contacts (gaps of
+  // 1e-7 d) until no overlap exceeds 1e-6 of a diameter.
+  limit_overlaps(out.x, out.r, OverlapLimit{0.0, 1e-7, 1e-6, 2000}, L);
   out.fraction = Vs / (L * L * L);
   out.steps = sys.step_count();
   // Overlaps and contacts over every pair of the final positions.

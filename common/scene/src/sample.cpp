@@ -86,31 +86,6 @@ dem::Domain open_box(const Sample& s) {
 }
 }  // namespace
 
-namespace {
-int limit_overlaps(Sample& s, double h_cap, double& worst_before) {
-  // Gauss-Seidel sweeps over the overlapping pairs: each pair deeper than h_cap is pushed
-  // apart symmetrically along its centre line to h_cap (the packing's overlap removal,
-  // with a non-zero target). Converges in a few sweeps for overlaps of a few per cent.
-  int pushed = 0;
-  worst_before = 0.0;
-  for (int sweep = 0; sweep < 200; ++sweep) {
-    double worst = 0.0;
-    for (const auto& gp : near_pairs(s.x, s.r, -h_cap)) {
-      Vec3 dx = s.x[gp.b] - s.x[gp.a];
-      const double dist = dx.norm(), h = s.r[gp.a] + s.r[gp.b] - dist;
-      if (h <= h_cap || dist <= 0.0) continue;
-      worst = std::max(worst, h);
-      const Vec3 push = (0.5 * (h - h_cap) / dist) * dx;
-      s.x[gp.a] -= push;
-      s.x[gp.b] += push;
-      ++pushed;
-    }
-    if (sweep == 0) worst_before = worst;
-    if (worst <= h_cap * 1.01) break;
-  }
-  return pushed;
-}
-}  // namespace
 
 Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numerics& num, bool approach) {
   Preparation out;
@@ -131,7 +106,9 @@ Preparation prepare_agglomerate(const Sample& s, const Material& m, const Numeri
   // a burst, throwing surface particles off: such pairs are first brought geometrically to
   // 2 h_e (1e-3 d without adhesion), then relaxed dynamically.
   const double h_cap = std::max(2.0 * h_e, 1e-3 * d);
-  out.overlaps_limited = limit_overlaps(out.sample, h_cap, out.initial_max_overlap);
+  const auto lim = limit_overlaps(out.sample.x, out.sample.r, OverlapLimit{h_cap, 0.0, 1.01 * h_cap, 200});
+  out.overlaps_limited = lim.pushes;
+  out.initial_max_overlap = lim.worst_before;
   // Relaxation to rest: adhesion, friction, strong contact damping, no platens.
   auto mat = engine_material(m, 0.5);
   dem::Physics ph{w > 0.0, m.mu > 0.0, false, num.rotations};

@@ -17,6 +17,24 @@ struct GapPair {
 std::vector<GapPair> near_pairs(const std::vector<dem::Vec3>& x, const std::vector<double>& r, double tol,
                                 double L = 0.0);
 
+// Geometric overlap limit: Gauss-Seidel sweeps over the pairs in pair order (deterministic);
+// each pair overlapping by more than h_max is pushed apart symmetrically along its centre
+// line to an overlap of h_max - margin. Sweeps stop once the deepest overlap met in a sweep
+// is below `stop` (or after max_sweeps). L > 0: periodic cube [0, L)^3 (minimum image,
+// positions wrapped into the cube at the end).
+struct OverlapLimit {
+  double h_max = 0.0;
+  double margin = 0.0;
+  double stop = 0.0;
+  int max_sweeps = 2000;
+};
+struct OverlapLimitResult {
+  int pushes = 0;             // pair pushes in all sweeps
+  double worst_before = 0.0;  // deepest overlap beyond h_max in the first sweep (0 if none)
+};
+OverlapLimitResult limit_overlaps(std::vector<dem::Vec3>& x, const std::vector<double>& r, const OverlapLimit& o,
+                                  double L = 0.0);
+
 // Solid fraction inside the sphere (centre c, radius Rp), with the exact volume of each
 // particle's lens inside it.
 double solid_fraction_in_sphere(const std::vector<dem::Vec3>& x, const std::vector<double>& r,
