@@ -175,3 +175,35 @@ TEST(SolidFraction, SeveralCutSpheresMatchMonteCarlo) {
   const double se = std::sqrt(mc * (1 - mc) / double(in_probe));
   EXPECT_NEAR(solid_fraction_in_sphere(x, r, Vec3::Zero(), Rp), mc, 5.0 * se);
 }
+
+TEST(OverlapLimit, PairPushedSymmetricallyToTheLimit) {
+  // Two unit spheres 0.1 deep: pushed apart along x to an overlap of exactly h_max, each by
+  // half of the excess; the centroid does not move.
+  std::vector<Vec3> x{Vec3(0, 0, 0), Vec3(1.9, 0, 0)};
+  const std::vector<double> r{1.0, 1.0};
+  const auto res = powdem::scene::limit_overlaps(x, r, {0.02, 0.0, 0.0202, 50});
+  EXPECT_GE(res.pushes, 1);  // a second, rounding-size push may follow in the next sweep
+  EXPECT_LE(res.pushes, 2);
+  EXPECT_NEAR(res.worst_before, 0.1, 1e-12);
+  EXPECT_NEAR(2.0 - (x[1] - x[0]).norm(), 0.02, 1e-12);
+  EXPECT_NEAR(x[0].x() + x[1].x(), 1.9, 1e-12);
+  EXPECT_EQ(x[0].y(), 0.0);
+}
+
+TEST(OverlapLimit, ChainRelaxesAndPeriodicPairAcrossAFace) {
+  // A row of three, each contact 0.2 deep: Gauss-Seidel sweeps bring every pair to at most
+  // the stop level.
+  std::vector<Vec3> x{Vec3(0, 0, 0), Vec3(1.8, 0, 0), Vec3(3.6, 0, 0)};
+  const std::vector<double> r{1.0, 1.0, 1.0};
+  powdem::scene::limit_overlaps(x, r, {0.0, 1e-7, 1e-6, 2000});
+  for (const auto& gp : near_pairs(x, r, 0.0)) EXPECT_GT(gp.gap, -1e-6);
+  // Periodic cube of 10: spheres at x = 0.5 and 9.4 overlap by 0.1 through the face; they
+  // are separated along the minimum image and wrapped back into [0, 10).
+  std::vector<Vec3> y{Vec3(0.5, 5, 5), Vec3(9.4, 5, 5)};
+  powdem::scene::limit_overlaps(y, r, {0.0, 1e-7, 1e-6, 2000}, 10.0);
+  for (const auto& p : y) { EXPECT_GE(p.x(), 0.0); EXPECT_LT(p.x(), 10.0); }
+  const auto pairs = near_pairs(y, r, 1e-3, 10.0);
+  ASSERT_EQ(pairs.size(), 1u);
+  EXPECT_GT(pairs[0].gap, -1e-6);
+  EXPECT_LT(pairs[0].gap, 1e-3);
+}
