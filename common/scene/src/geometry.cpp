@@ -25,7 +25,7 @@ std::vector<GapPair> near_pairs(const std::vector<Vec3>& x, const std::vector<do
     int c = int(std::floor((p[k] - lo[k]) / (hi[k] - lo[k] + 1e-300) * n[k]));
     return per ? ((c % n[k]) + n[k]) % n[k] : std::clamp(c, 0, n[k] - 1);
   };
-  std::vector<std::vector<std::uint32_t>> cells(std::size_t(n[0]) * n[1] * n[2]);
+  std::vector<std::vector<std::uint32_t>> cells(static_cast<std::size_t>(n[0]) * n[1] * n[2]);
   std::vector<std::array<int, 3>> ci(N);
   for (std::size_t i = 0; i < N; ++i) {
     for (int k = 0; k < 3; ++k) ci[i][k] = cell_of(x[i], k);
