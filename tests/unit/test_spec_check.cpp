@@ -6,6 +6,13 @@
 #include <vector>
 #include <gtest/gtest.h>
 #include "powdem/io/spec.hpp"
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wrestrict"  // GCC 12 false positive inside valijson (see spec_check.cpp)
+#include <valijson/adapters/nlohmann_json_adapter.hpp>
+#include <valijson/schema.hpp>
+#include <valijson/schema_parser.hpp>
+#include <valijson/validator.hpp>
+#pragma GCC diagnostic pop
 
 namespace {
 
@@ -35,6 +42,24 @@ TEST(SpecCheck, EveryExampleIsValid) {
     ++n;
   }
   EXPECT_GE(n, 4);
+}
+
+// schemas/studies: the study specs of `powdem study` (schemas/study.schema.json).
+TEST(SpecCheck, EveryStudyExampleIsValid) {
+  valijson::Schema schema;
+  const json doc = powdem::io::read_json_file(POWDEM_SCHEMA_DIR "/study.schema.json");
+  valijson::adapters::NlohmannJsonAdapter schema_adapter(doc);
+  valijson::SchemaParser(valijson::SchemaParser::kDraft7).populateSchema(schema_adapter, schema);
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(POWDEM_SCHEMA_DIR "/studies")) {
+    if (entry.path().extension() != ".json") continue;
+    SCOPED_TRACE(entry.path().string());
+    const json study = powdem::io::read_json_file(entry.path().string());
+    valijson::adapters::NlohmannJsonAdapter adapter(study);
+    EXPECT_TRUE(valijson::Validator(valijson::Validator::kStrongTypes).validate(schema, adapter, nullptr));
+    ++n;
+  }
+  EXPECT_GE(n, 1);
 }
 
 TEST(SpecCheck, MinimalSpecIsValid) { EXPECT_EQ(refusal(base()), ""); }
