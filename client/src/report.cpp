@@ -333,7 +333,9 @@ std::vector<std::string> write_report(const std::string& db_file, const std::vec
   }
   write_text(out / "size-scaling.csv", scaling_csv.str());
   if (any_point) {
-    plot(fig, "size-scaling", "set title 'Characteristic strength against particle size (Fig. 7)'\n" + body7.str(),
+    // A margin of a factor 1.6 on each side, so that no point or error bar sits on the border.
+    const std::string xrange = "set xrange [" + exact(dmin * 1e9 / 1.6) + ":" + exact(dmax * 1e9 * 1.6) + "]\n";
+    plot(fig, "size-scaling", "set title 'Characteristic strength against particle size (Fig. 7)'\n" + xrange + body7.str(),
          gnuplot, 720, 560);
     written.push_back((fig / "size-scaling.png").string());
   }
