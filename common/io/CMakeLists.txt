@@ -39,6 +39,7 @@ add_library(powdem_runner STATIC
   runner/src/replica_core.cpp
   runner/src/test_types.cpp
   runner/src/crush_runner.cpp
+  runner/src/compact_runner.cpp
   runner/src/packing_cache.cpp)
 target_include_directories(powdem_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runner/include)
 target_link_libraries(powdem_runner

@@ -52,9 +52,23 @@ CREATE VIEW crush_replicas AS
          json_extract(r.result, '$.crush.relative_density') AS D,
          json_extract(r.result, '$.crush.coordination') AS Z
   FROM replicas r JOIN jobs j ON j.id = r.job_id WHERE j.test = 'crush';
+DROP VIEW IF EXISTS compact_replicas;
+CREATE VIEW compact_replicas AS
+  SELECT r.id AS replica_id, r.job_id, r.idx AS replica, r.state,
+         json_extract(r.result, '$.compact.final_density') AS D,
+         json_extract(r.result, '$.compact.stress_axial') AS stress_axial,
+         json_extract(r.result, '$.compact.lateral_ratio') AS lateral_ratio,
+         json_extract(r.result, '$.compact.stress_at_050') AS stress_at_050,
+         json_extract(r.result, '$.compact.stress_at_055') AS stress_at_055,
+         json_extract(r.result, '$.compact.stress_at_060') AS stress_at_060,
+         json_extract(r.result, '$.compact.heterogeneity.cv_end') AS heterogeneity,
+         json_extract(r.result, '$.compact.coordination') AS Z
+  FROM replicas r JOIN jobs j ON j.id = r.job_id WHERE j.test = 'compact';
 
--- Finished replicas with their job's parameters (a UNION over the test views once there
--- are several; columns a test does not have are NULL).
+-- Finished replicas with their job's parameters: a UNION ALL over the test views, with the
+-- columns of docs/DATABASE.md; those a test does not have are NULL (compact: strength,
+-- strain_at_strength, behaviour, fragments, strain_max; its D and Z are those of the compact
+-- at the end).
 DROP VIEW IF EXISTS finished_replicas;
 CREATE VIEW finished_replicas AS
   SELECT r.job_id, j.name AS job_name, j.test, j.bond_state, j.diameter, j.particles,
@@ -67,6 +81,18 @@ CREATE VIEW finished_replicas AS
          r.idx AS replica, r.seed, c.strength, c.strain_at_strength, c.behaviour, c.fragments,
          c.D, c.Z, r.wall_time, r.worker, r.attempts, r.finished_at
   FROM crush_replicas c JOIN replicas r ON r.id = c.replica_id JOIN jobs j ON j.id = r.job_id
+  WHERE r.state = 'done'
+  UNION ALL
+  SELECT r.job_id, j.name AS job_name, j.test, j.bond_state, j.diameter, j.particles,
+         json_extract(j.spec, '$.material.E') AS E, json_extract(j.spec, '$.material.nu') AS nu,
+         json_extract(j.spec, '$.material.gamma') AS gamma, json_extract(j.spec, '$.material.mu') AS mu,
+         json_extract(j.spec, '$.material.sigma_b') AS sigma_b,
+         json_extract(j.spec, '$.material.bond_radius') AS bond_radius,
+         NULL AS strain_max,
+         json_extract(j.spec, '$.numerics.preset') AS preset,
+         r.idx AS replica, r.seed, NULL AS strength, NULL AS strain_at_strength, NULL AS behaviour,
+         NULL AS fragments, c.D, c.Z, r.wall_time, r.worker, r.attempts, r.finished_at
+  FROM compact_replicas c JOIN replicas r ON r.id = c.replica_id JOIN jobs j ON j.id = r.job_id
   WHERE r.state = 'done';
 DROP VIEW IF EXISTS job_summary;
 CREATE VIEW job_summary AS

@@ -59,8 +59,8 @@ TEST(Store, ATestWithoutAStrengthGetsNoWeibullFit) {
   TempDir dir;
   long long job = 0;
   {
-    // A test type with no view (as a new one would be before its view exists): the store
-    // keeps its replicas, `results` has only the common columns, `weibull` refuses.
+    // A test type without a strength (compact, whose view has no strength column): the
+    // store keeps its replicas, `results` has the view's columns, `weibull` refuses.
     server::Store store(dir.file("powdem.db"));
     json spec = small_spec(2);
     spec["test"] = "compact";
@@ -85,7 +85,10 @@ TEST(Store, ATestWithoutAStrengthGetsNoWeibullFit) {
   reply = c.request({{"op", "results"}, {"job", job}});
   ASSERT_TRUE(reply && reply->command == Command::Reply);
   EXPECT_EQ(reply->body["test"], "compact");
-  EXPECT_EQ(reply->body["columns"], json::array());
+  const json columns = reply->body["columns"];
+  EXPECT_EQ(columns.size(), std::size_t(query_int(dir.file("powdem.db"),
+                                                   "SELECT COUNT(*) FROM pragma_table_info('compact_replicas')")) - 4);
+  EXPECT_EQ(std::find(columns.begin(), columns.end(), "strength"), columns.end()) << columns.dump();
 }
 
 }  // namespace

@@ -120,8 +120,8 @@ TEST(SpecCheck, EnumsAndRequired) {
   s["bond_state"] = "sintered";
   EXPECT_EQ(refusal(s), R"(/bond_state: must be one of ["agglomerate","aggregate"], got "sintered")");
   s = base();
-  s["test"] = "compact";
-  EXPECT_NE(refusal(s).find("/test: must be one of"), std::string::npos);
+  s["test"] = "sinter";
+  EXPECT_EQ(refusal(s), R"(/test: must be one of ["crush","compact"], got "sinter")");
   s = base();
   s.erase("diameter");
   EXPECT_EQ(refusal(s), "/diameter: required field is missing (required)");
@@ -149,6 +149,12 @@ TEST(SpecCheck, MalformedJsonNamesOrigin) {
     EXPECT_NE(std::string(e.what()).find("job.json: malformed JSON at byte"), std::string::npos) << e.what();
   }
   EXPECT_THROW(powdem::io::read_json_file("/nonexistent/spec.json"), SpecError);
+}
+
+// The headline fields of a compact block (schemas/result.schema.json, definitions/compact).
+json compact_block() {
+  return {{"initial_density", 0.33}, {"final_density", 0.5}, {"stress_axial", 3.8e7}, {"stress_lateral", 2.4e7},
+          {"lateral_ratio", 0.62}, {"heterogeneity", {{"cv_start", 0.4}, {"cv_end", 0.13}}}};
 }
 
 TEST(SpecCheck, ResultSchema) {
@@ -180,11 +186,20 @@ TEST(SpecCheck, ResultSchema) {
   bad["strength"] = 1.5e6;  // a crush field at the top level
   EXPECT_NE(powdem::io::check_result(bad).find("/strength: unknown field"), std::string::npos);
   bad = good;
-  bad["compact"] = json::object();  // an unknown test block
-  EXPECT_NE(powdem::io::check_result(bad).find("/compact: unknown field"), std::string::npos);
+  bad["sinter"] = json::object();  // an unknown test block
+  EXPECT_NE(powdem::io::check_result(bad).find("/sinter: unknown field"), std::string::npos);
   bad = good;
-  bad["test"] = "compact";
-  EXPECT_NE(powdem::io::check_result(bad), "");
+  bad["compact"] = compact_block();  // the block of another test
+  EXPECT_EQ(powdem::io::check_result(bad), "/compact: not allowed here (the block of another test)");
+  bad = good;
+  bad["test"] = "compact";  // a compact result refuses the crush block and needs its own
+  EXPECT_EQ(powdem::io::check_result(bad), "/crush: not allowed here (the block of another test)");
+  bad.erase("crush");
+  EXPECT_EQ(powdem::io::check_result(bad), "/compact: required field is missing (required)");
+  bad["compact"] = compact_block();
+  EXPECT_EQ(powdem::io::check_result(bad), "");
+  bad["compact"].erase("heterogeneity");
+  EXPECT_EQ(powdem::io::check_result(bad), "/compact/heterogeneity: required field is missing (required)");
 }
 
 TEST(SpecCheck, ATestBlockIsRefusedForAnotherTest) {
@@ -247,5 +262,33 @@ TEST(SpecCheck, ServiceDocListsEveryField) {
   leaf_fields(schema["properties"], "", fields);
   EXPECT_GE(fields.size(), 30u);
   for (const auto& f : fields) EXPECT_NE(doc.find("| `" + f + "` |"), std::string::npos) << f;
+}
+}  // namespace
+
+namespace {
+// Rules of the compact block across fields (common/io/src/spec_check.cpp): the final density
+// above the packing density, the insertion density below it, snapshots up to the final
+// density, and no sample file (the samples are cut from the packing).
+TEST(SpecCheck, CompactCrossFieldRules) {
+  const json c = {{"test", "compact"}, {"bond_state", "aggregate"}, {"diameter", 1e-7}};
+  EXPECT_EQ(refusal(c), "");
+  json s = c;
+  s["compact"] = {{"packing_density", 0.4}, {"final_density", 0.35}};
+  EXPECT_EQ(refusal(s), "/compact/final_density: must be > /compact/packing_density (0.4), got 0.35");
+  s = c;
+  s["compact"] = {{"packing_density", 0.06}};  // below the default insertion density 0.08
+  EXPECT_EQ(refusal(s), "/compact/numerics/initial_density: must be < /compact/packing_density (0.06), got 0.08");
+  s = c;
+  s["compact"] = {{"snapshot_densities", {0.4, 0.7}}};
+  EXPECT_EQ(refusal(s), "/compact/snapshot_densities/1: must be <= /compact/final_density (0.6), got 0.7");
+  s = c;
+  s["sample"] = {{"sample_file", "/tmp/x.xyzr"}};
+  EXPECT_EQ(refusal(s), "/sample/sample_file: not for test \"compact\" (the volume element's samples are cut from the packing)");
+  s = c;
+  s["crush"] = json::object();
+  EXPECT_EQ(refusal(s), "/crush: not allowed here (the block of another test)");
+  s = base();
+  s["compact"] = json::object();
+  EXPECT_EQ(refusal(s), "/compact: not allowed here (the block of another test)");
 }
 }  // namespace

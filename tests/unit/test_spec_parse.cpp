@@ -97,11 +97,13 @@ TEST(SpecParse, NormalisedExamplesRoundTripAndStayValid) {
     EXPECT_NO_THROW(io::check_job_spec(normal));
     EXPECT_EQ(normal["replicas"], spec.value("replicas", 1));
     EXPECT_EQ(io::validate_job_spec(normal), normal);  // idempotent
-    // The schema's defaults are those of crush_spec.hpp: filling them changes nothing.
-    const json full = io::crush_spec_to_json(io::parse_crush_spec(spec));
-    EXPECT_EQ(io::crush_spec_to_json(io::parse_crush_spec(normal)), full);
+    // The schema's defaults are those of the test's spec struct: filling them changes nothing.
+    const io::TestType* type = io::find_test_type(spec.at("test").get<std::string>());
+    ASSERT_NE(type, nullptr);
+    const json full = type->full_spec(spec);
+    EXPECT_EQ(type->full_spec(normal), full);
     // And the fully expanded spec parses to itself.
-    EXPECT_EQ(io::crush_spec_to_json(io::parse_crush_spec(full)), full);
+    EXPECT_EQ(type->full_spec(full), full);
   }
 }
 
@@ -231,5 +233,59 @@ TEST(SpecDefaults, ParsingUsesTheSchemaNotTheStructs) {
   EXPECT_EQ(s.crush.numerics.loading_rate, ref_crush.loading_rate);
   EXPECT_EQ(s.crush.numerics.adaptive_boost, 2.0);
   EXPECT_EQ(s.numerics.preset, "reference");
+}
+}  // namespace
+
+namespace {
+json compact_base() { return {{"test", "compact"}, {"bond_state", "agglomerate"}, {"diameter", 1e-7}}; }
+
+// The compact block: the schema's defaults (docs/COMPACTION.md lists them), the preset's
+// share of the block (apply_compact_preset), explicit fields over both, and the crush
+// parser refusing a compact spec (and the other way round).
+TEST(SpecParse, CompactBlockDefaultsPresetAndExplicitFields) {
+  const scene::CompactSpec d = io::parse_compact_spec(compact_base());
+  EXPECT_EQ(d.compact.samples, 100);
+  EXPECT_DOUBLE_EQ(d.compact.packing_density, 0.33);
+  EXPECT_DOUBLE_EQ(d.compact.final_density, 0.6);
+  EXPECT_DOUBLE_EQ(d.compact.final_pressure, 0.0);
+  EXPECT_DOUBLE_EQ(d.compact.numerics.inertial_number, 2e-3);
+  EXPECT_EQ(d.compact.numerics.subcells, 4);
+
+  json j = compact_base();
+  j["numerics"] = {{"preset", "fast"}};
+  j["compact"] = {{"samples", 8}, {"numerics", {{"pack_rate", 1e-3}}}};
+  const scene::CompactSpec s = io::parse_compact_spec(j);
+  EXPECT_EQ(s.compact.samples, 8);
+  EXPECT_DOUBLE_EQ(s.compact.numerics.inertial_number, 4e-3);  // fast: twice the default
+  EXPECT_DOUBLE_EQ(s.compact.numerics.pack_rate, 1e-3);        // the spec's own value wins over fast's 4e-4
+  EXPECT_EQ(io::compact_spec_to_json(s)["compact"]["numerics"]["inertial_number"], 4e-3);
+
+  EXPECT_THROW(io::parse_crush_spec(j), io::SpecError);
+  EXPECT_THROW(io::parse_compact_spec(base()), io::SpecError);
+}
+
+// A knob of compact.numerics put under the shared numerics is said to have moved to the
+// compact block, not to the crush one.
+TEST(SpecParse, CompactLoadingKnobsUnderNumericsAreRefusedWithTheirNewPlace) {
+  json j = compact_base();
+  j["numerics"] = {{"pack_rate", 1e-3}};
+  try {
+    io::check_job_spec(j);
+    FAIL() << "accepted numerics.pack_rate";
+  } catch (const io::SpecError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "/numerics/pack_rate: moved to /compact/numerics/pack_rate (numerics holds only the knobs every test "
+              "type shares)");
+  }
+  j["numerics"] = {{"inertial_number", 1e-3}};
+  EXPECT_THROW(io::check_job_spec(j), io::SpecError);
+}
+
+TEST(SpecDefaults, TheDefaultCompactPresetIsTheStructDefaults) {
+  scene::CompactNumerics c;
+  c.inertial_number = -1;  // reset by the preset
+  scene::apply_compact_preset(c, "default");
+  EXPECT_EQ(io::compact_numerics_to_json(c), io::compact_numerics_to_json(scene::CompactNumerics{}));
+  EXPECT_THROW(scene::apply_compact_preset(c, "turbo"), std::invalid_argument);
 }
 }  // namespace

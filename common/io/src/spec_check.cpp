@@ -247,19 +247,22 @@ json filled(const json& spec, Fill fill) {
 }  // namespace
 
 void check_job_spec(const nlohmann::json& spec) {
-  // Loading knobs of the crushing test moved from the shared numerics into its block: say
-  // where they went rather than only that they are unknown.
-  if (spec.is_object() && spec.contains("numerics") && spec["numerics"].is_object())
-    for (const std::string key : {"loading_rate", "inertial_number", "adaptive_boost", "energy_ratio_target",
-                                  "stop_at_strength", "imbalance_max"})
-      if (spec["numerics"].contains(key)) {
-        std::string message = "/numerics/";
-        message += key;
-        message += ": moved to /crush/numerics/";
-        message += key;
-        message += " (numerics holds only the knobs every test type shares)";
-        throw SpecError(message);
-      }
+  // Loading knobs moved from the shared numerics into the test blocks: a key of the spec's
+  // numerics that the core numerics lack and the numerics of its test's block have is said
+  // to have moved there, rather than only to be unknown.
+  if (spec.is_object() && spec.contains("numerics") && spec["numerics"].is_object() && spec.contains("test") &&
+      spec["test"].is_string()) {
+    const json& props = job_schema().document.at("properties");
+    const std::string test = spec["test"].get<std::string>();
+    const json core = props.at("numerics").at("properties");
+    const json block = props.contains(test) ? props[test].value("properties", json::object()) : json::object();
+    const json block_numerics = block.contains("numerics") ? block["numerics"].value("properties", json::object())
+                                                           : json::object();
+    for (const auto& [key, unused] : spec["numerics"].items())
+      if (!core.contains(key) && block_numerics.contains(key))
+        throw SpecError("/numerics/" + key + ": moved to /" + test + "/numerics/" + key +
+                        " (numerics holds only the knobs every test type shares)");
+  }
   if (auto error = job_schema().check(spec); !error.empty()) throw SpecError(error);
   // Rules across fields, which the schema cannot express; the values they compare are the
   // spec's or the schema's defaults (no default is repeated here).
@@ -278,6 +281,25 @@ void check_job_spec(const nlohmann::json& spec) {
       if (snaps[i].get<double>() > strain_max)
         throw SpecError("/crush/snapshot_strains/" + std::to_string(i) + ": must be <= /crush/strain_max (" +
                         fmt_number(strain_max) + "), got " + snaps[i].dump());
+  }
+  if (full.contains("compact")) {
+    const json& compact = full["compact"];
+    if (sample.contains("sample_file"))
+      throw SpecError("/sample/sample_file: not for test \"compact\" (the volume element's samples are cut from the packing)");
+    const double packing_density = compact.at("packing_density").get<double>();
+    const double final_density = compact.at("final_density").get<double>();
+    const double initial_density = compact.at("numerics").at("initial_density").get<double>();
+    if (!(final_density > packing_density))
+      throw SpecError("/compact/final_density: must be > /compact/packing_density (" + fmt_number(packing_density) +
+                      "), got " + fmt_number(final_density));
+    if (!(initial_density < packing_density))
+      throw SpecError("/compact/numerics/initial_density: must be < /compact/packing_density (" +
+                      fmt_number(packing_density) + "), got " + fmt_number(initial_density));
+    const json& snaps = compact.at("snapshot_densities");
+    for (std::size_t i = 0; i < snaps.size(); ++i)
+      if (snaps[i].get<double>() > final_density)
+        throw SpecError("/compact/snapshot_densities/" + std::to_string(i) + ": must be <= /compact/final_density (" +
+                        fmt_number(final_density) + "), got " + snaps[i].dump());
   }
 }
 

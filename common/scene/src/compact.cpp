@@ -7,6 +7,8 @@
 #include <stdexcept>
 #include "powdem/analysis/rumpf.hpp"
 #include "powdem/scene/crush.hpp"  // Cancelled
+#include "powdem/scene/crush_summary.hpp"
+#include "powdem/scene/loading.hpp"
 
 namespace powdem::scene {
 
@@ -79,10 +81,10 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
 
   // Loading: constant logarithmic strain rate along z, x and y fixed. By inertial number
   // against the samples' Rumpf strength (the stress scale at which they break up), else per
-  // contact time.
+  // contact time (loading.hpp, as the crushing scene).
   const double rho_s = spec.material.density * num.mass_scaling;
-  double rate = cn.loading_rate / out.contact_time;
-  if (cn.inertial_number > 0.0 && out.rumpf > 0.0) rate = cn.inertial_number / (d_mean * std::sqrt(rho_s / out.rumpf));
+  const double rate =
+      base_strain_rate({cn.loading_rate, cn.inertial_number, out.contact_time, d_mean, rho_s, out.rumpf});
   out.strain_rate = rate;
   out.loading_rate_used = rate * out.contact_time;
   const double shrink = std::exp(-rate * out.time_step);
@@ -103,50 +105,39 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
   std::size_t next_snapshot = 0;
   while (next_snapshot < snaps.size() && snaps[next_snapshot] < rho0) ++next_snapshot;
 
-  // Interval accumulators: virial stress samples, axial force profiles, largest overlap.
+  // The curve recorder (curve_recorder.hpp) averages the channels over each interval:
+  // channel 0 the axial virial stress, 1 the lateral one, 2.. the axial force below each
+  // imbalance plane; sampled every stress_every steps, the overlap watched every step.
   const int planes = std::max(2, cn.imbalance_planes);
   const int every = std::max(1, cn.stress_every);
-  double sum_zz = 0.0, sum_lat = 0.0, interval_overlap = 0.0;
-  int samples = 0;
-  std::vector<double> G, G_sum(std::size_t(planes), 0.0);
-  std::size_t breaks_seen = 0;
+  CurveRecorder recorder(2 + std::size_t(planes));
+  std::vector<double> G, channels(2 + std::size_t(planes));
   auto sample_stress = [&] {
     const Eigen::Matrix3d s = sys.virial_stress(A * Lz);
-    sum_zz += s(2, 2);
-    sum_lat += 0.5 * (s(0, 0) + s(1, 1));
+    channels[0] = s(2, 2);
+    channels[1] = 0.5 * (s(0, 0) + s(1, 1));
     axial_force_profile(sys.particles().x, sys.particles().f, Lz, planes, G);
-    for (int m = 0; m < planes; ++m) G_sum[std::size_t(m)] += G[std::size_t(m)];
-    ++samples;
+    std::copy(G.begin(), G.end(), channels.begin() + 2);
+    recorder.add(channels);
   };
   auto record = [&](double density) {
-    if (samples == 0) sample_stress();
+    if (recorder.samples() == 0) sample_stress();
+    const CurveRecorder::Point p = recorder.close(sys, 1.0 - Lz / Lz0);
     CompactPoint pt;
+    static_cast<CurveState&>(pt) = p.state;
     pt.relative_density = density;
-    pt.strain = 1.0 - Lz / Lz0;
-    pt.stress_axial = sum_zz / samples;
-    pt.stress_lateral = sum_lat / samples;
-    const auto [gmin, gmax] = std::minmax_element(G_sum.begin(), G_sum.end());
-    const double spread = (*gmax - *gmin) / samples / A;  // max - min of the plane stresses
+    pt.stress_axial = p.mean[0];
+    pt.stress_lateral = p.mean[1];
+    const auto [gmin, gmax] = std::minmax_element(p.mean.begin() + 2, p.mean.end());
+    const double spread = (*gmax - *gmin) / A;  // max - min of the plane stresses
     pt.force_imbalance = pt.stress_axial > 0.0 ? spread / (2.0 * pt.stress_axial) : 0.0;
-    pt.max_overlap = interval_overlap;
-    out.max_overlap = std::max(out.max_overlap, interval_overlap);
-    sum_zz = sum_lat = interval_overlap = 0.0;
-    std::fill(G_sum.begin(), G_sum.end(), 0.0);
-    samples = 0;
-    const auto& log = sys.break_log();
-    for (; breaks_seen < log.size(); ++breaks_seen)
-      (log[breaks_seen].mode == dem::BreakMode::Tensile ? pt.breaks_tensile : pt.breaks_shear)++;
-    const auto z = sys.coordination();
-    double zs = 0.0;
-    for (int v : z) zs += v;
-    pt.coordination = z.empty() ? 0.0 : zs / double(z.size());
     std::size_t between = 0;
     for (const auto& pv : sys.interacting_pairs())
       if (pv.touching && ve.sample[pv.a] != ve.sample[pv.b]) ++between;
-    pt.coordination_between = z.empty() ? 0.0 : 2.0 * double(between) / double(z.size());
-    const auto e = sys.energies();
-    pt.energy_ratio = e.elastic > 0.0 ? e.kinetic / e.elastic : 0.0;
-    pt.step = sys.step_count();
+    pt.coordination_between = ve.size() ? 2.0 * double(between) / double(ve.size()) : 0.0;
+    // The voxel count is ~800 per particle at density 0.33: per point about the cost of a
+    // few steps of the cell, negligible against the hundreds of steps between points.
+    pt.heterogeneity = local_density(sys.particles().x, ve.r, Vec3(Lx, Ly, Lz), cn.subcells, cn.voxel * d_mean).cv;
     out.curve.push_back(pt);
   };
 
@@ -157,11 +148,11 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
     Lz *= shrink;
     sys.set_box(Vec3::Zero(), Vec3(Lx, Ly, Lz));
     sys.step();
-    interval_overlap = std::max(interval_overlap, sys.max_overlap_ratio());
+    recorder.watch(sys);
     if (sys.step_count() % every == 0) sample_stress();
     density = rho0 * Lz0 / Lz;
     if (sys.step_count() % check_every == 0 && observer.progress &&
-        !observer.progress({CompactStage::Compact, density, rho_f, sys.step_count()}))
+        !observer.progress({CompactStage::Compact, density, rho_f, rho0, sys.step_count()}))
       throw Cancelled("replica cancelled at relative density " + std::to_string(density));
     while (next_snapshot < snaps.size() && density >= snaps[next_snapshot]) {
       if (observer.snapshot) observer.snapshot(snaps[next_snapshot], sys, ve);
@@ -178,6 +169,7 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
     }
   }
   out.steps = sys.step_count();
+  out.max_overlap = recorder.max_overlap();
   out.rebuilds = sys.rebuild_count();
   out.compact_seconds = seconds_since(t_compact);
   out.final_density = density;
@@ -203,28 +195,40 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
     }
   }
 
-  // Quasi-static summary over the loaded part of the curve (axial stress >= 0.1 of its
-  // maximum): where the compact carries almost nothing the ratios say nothing.
+  // Quasi-static summary (crush_summary.hpp) over the loaded part of the curve: from the
+  // first point whose axial stress is at least 0.1 of the maximum, the points at or above
+  // that floor (where the compact carries almost nothing the ratios say nothing). The
+  // criterion is the mean energy ratio (docs/COMPACTION.md, "Quasi-static check").
   double s_max = 0.0;
+  std::vector<double> strain, stress, imbalance, energy_ratio;
   for (const auto& p : out.curve) {
     s_max = std::max(s_max, p.stress_axial);
     out.breaks_tensile += p.breaks_tensile;
     out.breaks_shear += p.breaks_shear;
+    strain.push_back(p.strain);
+    stress.push_back(p.stress_axial);
+    imbalance.push_back(p.force_imbalance);
+    energy_ratio.push_back(p.energy_ratio);
   }
-  double imb_sum = 0.0, e_sum = 0.0;
-  int imb_n = 0;
-  for (const auto& p : out.curve) {
-    if (!(p.stress_axial >= 0.1 * s_max) || s_max <= 0.0) continue;
-    imb_sum += p.force_imbalance;
-    e_sum += p.energy_ratio;
-    ++imb_n;
-    out.max_force_imbalance = std::max(out.max_force_imbalance, p.force_imbalance);
-    out.max_energy_ratio = std::max(out.max_energy_ratio, p.energy_ratio);
+  if (s_max > 0.0) {
+    analysis::LoadingBranchInput lb;
+    lb.strain = strain;
+    lb.stress = stress;
+    lb.force_imbalance = imbalance;
+    lb.energy_ratio = energy_ratio;
+    lb.stress_floor = 0.1 * s_max;
+    const auto first = std::find_if(out.curve.begin(), out.curve.end(),
+                                    [&](const CompactPoint& p) { return p.stress_axial >= lb.stress_floor; });
+    lb.strain_from = first->strain;
+    lb.strain_to = out.curve.back().strain;
+    const QuasiStaticEvidence q = quasi_static_evidence(lb);
+    out.mean_force_imbalance = q.mean_force_imbalance;
+    out.max_force_imbalance = q.max_force_imbalance;
+    out.mean_energy_ratio = q.mean_energy_ratio;
+    out.max_energy_ratio = q.max_energy_ratio;
   }
-  out.mean_force_imbalance = imb_n ? imb_sum / imb_n : 0.0;
-  out.mean_energy_ratio = imb_n ? e_sum / imb_n : 0.0;
   out.quasi_static = out.mean_energy_ratio <= cn.energy_ratio_max;
-  if (out.final_stress_axial > 0.0) out.inertial_number = rate * d_mean * std::sqrt(rho_s / out.final_stress_axial);
+  if (out.final_stress_axial > 0.0) out.inertial_number = rate * inertial_time(d_mean, rho_s, out.final_stress_axial);
   if (observer.snapshot) observer.snapshot(density, sys, ve);
   out.wall_seconds = seconds_since(t0);
   out.particle_steps_per_second =
@@ -234,13 +238,13 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
 
 CompactResult compact(const CompactSpec& spec, const Packing& packing, const CompactObserver& observer) {
   const auto t0 = Clock::now();
-  if (observer.progress && !observer.progress({CompactStage::Prepare, 0.0, spec.compact.packing_density, 0}))
+  if (observer.progress && !observer.progress({CompactStage::Prepare, 0.0, spec.compact.packing_density, 0.0, 0}))
     throw Cancelled("replica cancelled before the preparation");
   VolumeElement ve = make_volume_element(spec, packing);
   PackProgress pp;
   if (observer.progress)
     pp = [&](double density, long long steps) {
-      return observer.progress({CompactStage::Pack, density, spec.compact.packing_density, steps});
+      return observer.progress({CompactStage::Pack, density, spec.compact.packing_density, spec.compact.numerics.initial_density, steps});
     };
   const PackStats pack = pack_volume_element(ve, spec, pp);
   CompactResult r = compact_volume_element(spec, ve, observer);

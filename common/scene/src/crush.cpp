@@ -72,7 +72,7 @@ double rumpf_estimate(const CrushSpec& spec, double D, double Z, double d) {
 // The crush curve's own columns from the interval means of the axial platen forces (top
 // pushed up, bottom down): the mean of the two as a stress on `area`, and the net force on
 // the sample relative to that load.
-CurvePoint crush_point(const CurveRecorder<2>::Point& p, double area) {
+CurvePoint crush_point(const CurveRecorder::Point& p, double area) {
   CurvePoint pt;
   static_cast<CurveState&>(pt) = p.state;
   const double top = p.mean[0], bottom = p.mean[1];
@@ -116,7 +116,7 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   // The stress normalisation: the cross-section of the sphere of the sample's solid volume at
   // its internal density (docs/CRUSHING.md, "Stress and strain"), not the enclosing sphere.
   const double area = dem::pi * out.sample_radius * out.sample_radius;
-  CurveRecorder<2> recorder;  // channels: axial force on the top platen, on the bottom one
+  CurveRecorder recorder(2);  // channels: axial force on the top platen, on the bottom one
   StrengthWatch watch;
   const double d_strain = spec.crush.strain_max / std::max(1, num.curve_points);
   double next_point = d_strain;
@@ -131,7 +131,8 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
     sys.set_platen_velocity(0, Vec3(0, 0, v));
     sys.set_platen_velocity(1, Vec3(0, 0, -v));
     sys.step();
-    recorder.sample(sys, {sys.platens()[1].force.z(), sys.platens()[0].force.z()});
+    const double forces[2] = {sys.platens()[1].force.z(), sys.platens()[0].force.z()};
+    recorder.sample(sys, forces);
     load.advance(speed);
     const double strain = load.strain();
     if (sys.step_count() % check_every == 0) {

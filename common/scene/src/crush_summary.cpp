@@ -18,6 +18,21 @@ analysis::FragmentStats final_fragments(const dem::System& sys, bool bonded) {
   return analysis::find_fragments(n, edges, std::max<std::size_t>(2, n / 20));
 }
 
+QuasiStaticEvidence quasi_static_evidence(const analysis::LoadingBranchInput& lb) {
+  const auto q = analysis::loading_branch_stats(lb);  // checks the column lengths
+  QuasiStaticEvidence e;
+  e.max_energy_ratio = q.max_energy_ratio;
+  e.mean_force_imbalance = q.mean_force_imbalance;
+  e.max_force_imbalance = q.max_force_imbalance;
+  e.loaded_points = q.imbalance_points;
+  double sum = 0.0;
+  for (std::size_t i = 0; i < lb.strain.size(); ++i)
+    if (lb.strain[i] >= lb.strain_from && lb.strain[i] <= lb.strain_to + 1e-12 && lb.stress[i] >= lb.stress_floor)
+      sum += lb.energy_ratio[i];
+  e.mean_energy_ratio = e.loaded_points ? sum / double(e.loaded_points) : 0.0;
+  return e;
+}
+
 void summarise_crush(CrushResult& r, const SummaryInputs& in) {
   std::vector<double> strain, stress, breaks, imbalance, energy_ratio;
   for (const auto& p : r.curve) {
@@ -58,7 +73,7 @@ void summarise_crush(CrushResult& r, const SummaryInputs& in) {
   lb.strain_from = 0.01;
   lb.strain_to = r.strain_at_strength;
   lb.stress_floor = 0.1 * r.strength;
-  const auto q = analysis::loading_branch_stats(lb);
+  const auto q = quasi_static_evidence(lb);
   r.max_energy_ratio = q.max_energy_ratio;
   r.mean_force_imbalance = q.mean_force_imbalance;
   r.max_force_imbalance = q.max_force_imbalance;

@@ -19,7 +19,7 @@ detail::CoreResult core_of(const scene::CrushSpec& spec, const scene::CrushResul
   c.wall_seconds = r.wall_seconds;
   c.particle_steps_per_second = r.particle_steps_per_second;
   c.quasi_static = {r.quasi_static, r.mean_force_imbalance, r.max_force_imbalance, r.max_energy_ratio,
-                    r.inertial_number, spec.crush.numerics.imbalance_max};
+                    r.inertial_number, spec.crush.numerics.imbalance_max, {}, {}};
   c.max_overlap = r.max_overlap;
   c.escaped = static_cast<long long>(r.escaped);
   const auto& p = r.preparation;

@@ -80,12 +80,14 @@ json result_core(std::string_view test, const scene::SpecCore& spec, const CoreR
       {"particles", spec.particles},
       {"quasi_static",
        {{"ok", q.ok}, {"force_imbalance_mean", q.force_imbalance_mean}, {"force_imbalance_max", q.force_imbalance_max},
-        {"energy_ratio_max", q.energy_ratio_max}, {"inertial_number", q.inertial_number},
-        {"imbalance_max", q.imbalance_max}}},
+        {"energy_ratio_max", q.energy_ratio_max}, {"inertial_number", q.inertial_number}}},
       {"guards", {{"max_overlap", c.max_overlap}, {"escaped", c.escaped}}},
       {"numerics_used", c.numerics_used},
       {"spec", std::move(spec_json)},
   };
+  if (q.imbalance_max) j["quasi_static"]["imbalance_max"] = *q.imbalance_max;
+  if (q.energy_ratio_mean) j["quasi_static"]["energy_ratio_mean"] = *q.energy_ratio_mean;
+  if (q.energy_ratio_limit) j["quasi_static"]["energy_ratio_limit"] = *q.energy_ratio_limit;
   if (packing) j["packing"] = {{"particles", packing->x.size()}, {"fraction", packing->fraction}, {"coordination", packing->coordination}};
   return j;
 }

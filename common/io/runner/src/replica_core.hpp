@@ -39,7 +39,11 @@ struct CoreResult {
   struct QuasiStatic {
     bool ok = true;
     double force_imbalance_mean = 0.0, force_imbalance_max = 0.0, energy_ratio_max = 0.0;
-    double inertial_number = 0.0, imbalance_max = 0.0;
+    double inertial_number = 0.0;
+    // The threshold of the test's criterion (schemas/result.schema.json, quasi_static): crush
+    // decides on the mean force imbalance (imbalance_max), compact on the mean energy ratio
+    // (energy_ratio_mean against energy_ratio_limit). Written only when set.
+    std::optional<double> imbalance_max, energy_ratio_mean, energy_ratio_limit;
   } quasi_static;
   double max_overlap = 0.0;  // guards
   long long escaped = 0;

@@ -55,6 +55,24 @@ scene::CrushNumerics parse_crush_numerics(const json& n) {
   return out;
 }
 
+scene::CompactNumerics parse_compact_numerics(const json& n) {
+  scene::CompactNumerics out;
+  take(n, "loading_rate", out.loading_rate);
+  take(n, "inertial_number", out.inertial_number);
+  take(n, "initial_density", out.initial_density);
+  take(n, "pack_rate", out.pack_rate);
+  take(n, "pack_damping", out.pack_damping);
+  take(n, "pack_overlap", out.pack_overlap);
+  take(n, "pack_stall_steps", out.pack_stall_steps);
+  take(n, "pack_relax_steps", out.pack_relax_steps);
+  take(n, "stress_every", out.stress_every);
+  take(n, "imbalance_planes", out.imbalance_planes);
+  take(n, "energy_ratio_max", out.energy_ratio_max);
+  take(n, "subcells", out.subcells);
+  take(n, "voxel", out.voxel);
+  return out;
+}
+
 // A named preset's values for a block (throws SpecError naming /numerics/preset).
 template <class Numerics, class Apply>
 Numerics preset_values(const std::string& name, Apply apply) {
@@ -79,6 +97,16 @@ nlohmann::json crush_numerics_to_json(const scene::CrushNumerics& c) {
   return {{"loading_rate", c.loading_rate},       {"inertial_number", c.inertial_number},
           {"adaptive_boost", c.adaptive_boost},   {"energy_ratio_target", c.energy_ratio_target},
           {"stop_at_strength", c.stop_at_strength}, {"imbalance_max", c.imbalance_max}};
+}
+
+nlohmann::json compact_numerics_to_json(const scene::CompactNumerics& c) {
+  return {{"loading_rate", c.loading_rate},         {"inertial_number", c.inertial_number},
+          {"initial_density", c.initial_density},   {"pack_rate", c.pack_rate},
+          {"pack_damping", c.pack_damping},         {"pack_overlap", c.pack_overlap},
+          {"pack_stall_steps", c.pack_stall_steps}, {"pack_relax_steps", c.pack_relax_steps},
+          {"stress_every", c.stress_every},         {"imbalance_planes", c.imbalance_planes},
+          {"energy_ratio_max", c.energy_ratio_max}, {"subcells", c.subcells},
+          {"voxel", c.voxel}};
 }
 
 void layer_preset(nlohmann::json& layered, const nlohmann::json& given, const std::string& pointer,
@@ -154,6 +182,38 @@ nlohmann::json crush_spec_to_json(const scene::CrushSpec& s) {
   out["crush"] = {{"strain_max", s.crush.strain_max},
                   {"snapshot_strains", s.crush.snapshot_strains},
                   {"numerics", crush_numerics_to_json(s.crush.numerics)}};
+  return out;
+}
+
+scene::CompactSpec parse_compact_spec(const nlohmann::json& spec) {
+  json layered = layered_core_spec(spec);
+  if (layered.at("test") != "compact")
+    throw SpecError("/test: a compact spec needs test \"compact\", got " + layered["test"].dump());
+  const std::string preset = layered.at("numerics").at("preset").get<std::string>();
+  layer_preset(layered, spec, "/compact/numerics",
+               compact_numerics_to_json(preset_values<scene::CompactNumerics>(preset, scene::apply_compact_preset)),
+               compact_numerics_to_json(preset_values<scene::CompactNumerics>("default", scene::apply_compact_preset)));
+  scene::CompactSpec out;
+  parse_spec_core(layered, out);
+  const json& compact = layered.at("compact");
+  take(compact, "samples", out.compact.samples);
+  take(compact, "packing_density", out.compact.packing_density);
+  take(compact, "final_density", out.compact.final_density);
+  take(compact, "final_pressure", out.compact.final_pressure);
+  take(compact, "snapshot_densities", out.compact.snapshot_densities);
+  out.compact.numerics = parse_compact_numerics(compact.at("numerics"));
+  return out;
+}
+
+nlohmann::json compact_spec_to_json(const scene::CompactSpec& s) {
+  json out = spec_core_to_json(s);
+  out["test"] = "compact";
+  out["compact"] = {{"samples", s.compact.samples},
+                    {"packing_density", s.compact.packing_density},
+                    {"final_density", s.compact.final_density},
+                    {"final_pressure", s.compact.final_pressure},
+                    {"snapshot_densities", s.compact.snapshot_densities},
+                    {"numerics", compact_numerics_to_json(s.compact.numerics)}};
   return out;
 }
 

@@ -2,16 +2,23 @@
 #include "powdem/io/test_types.hpp"
 
 #include <algorithm>
+#include "powdem/io/scene_spec.hpp"
 
 namespace powdem::io {
 
 // One runner per test type, each in its own file (crush_runner.cpp, ...).
 ReplicaOutput run_crush(const nlohmann::json& spec, const ReplicaOptions& options, const ProgressFn& progress);
 nlohmann::json crush_default_spec();
+ReplicaOutput run_compact(const nlohmann::json& spec, const ReplicaOptions& options, const ProgressFn& progress);
+nlohmann::json compact_default_spec();
 
 namespace {
+nlohmann::json crush_full_spec(const nlohmann::json& spec) { return crush_spec_to_json(parse_crush_spec(spec)); }
+nlohmann::json compact_full_spec(const nlohmann::json& spec) { return compact_spec_to_json(parse_compact_spec(spec)); }
+
 constexpr TestType kTestTypes[] = {
-    {"crush", run_crush, crush_default_spec},
+    {"crush", run_crush, crush_default_spec, crush_full_spec},
+    {"compact", run_compact, compact_default_spec, compact_full_spec},
 };
 }  // namespace
 

@@ -15,27 +15,28 @@
 #include "powdem/scene/compact_cell.hpp"
 #include "powdem/scene/compact_measure.hpp"
 #include "powdem/scene/compact_spec.hpp"
+#include "powdem/scene/curve_recorder.hpp"
 #include "powdem/scene/packing.hpp"
 
 namespace powdem::scene {
 
-struct CompactPoint {
+// A point of the compaction curve: the columns every loading curve shares (CurveState:
+// strain = axial engineering strain 1 - Lz / Lz0, breaks since the previous point by mode,
+// coordination = mean contacts (touching or bonded) per particle, kinetic / elastic energy
+// ratio, largest overlap over the interval, step) and the compaction's own.
+struct CompactPoint : CurveState {
   double relative_density = 0.0;   // sum of sphere volumes / cell volume
-  double strain = 0.0;             // axial engineering strain 1 - Lz / Lz0
   // Virial stress of the contact forces, Pa, compression positive, averaged over the stress
   // samples of the interval since the previous point: axial sigma_zz, lateral (sigma_xx + sigma_yy) / 2.
   double stress_axial = 0.0;
   double stress_lateral = 0.0;
-  double coordination = 0.0;       // mean contacts (touching or bonded) per particle
-  double coordination_between = 0.0;  // of which with a particle of another sample
-  int breaks_tensile = 0;          // bridge breaks since the previous point
-  int breaks_shear = 0;
-  double energy_ratio = 0.0;       // kinetic / elastic energy
+  double coordination_between = 0.0;  // contacts per particle with a particle of another sample
   // (max - min) / (2 mean) of the interval-averaged axial stress across the imbalance planes
   // (compact_measure.hpp): 0 when the stress is uniform along z.
   double force_imbalance = 0.0;
-  double max_overlap = 0.0;        // largest overlap / smaller radius over the interval
-  long long step = 0;
+  // Coefficient of variation of the local relative density over the sub-cells at the point
+  // (compact_measure.hpp: numerics.subcells^3 sub-cells, voxels of numerics.voxel d).
+  double heterogeneity = 0.0;
 };
 
 // Axial and lateral stress at a reference density, interpolated on the curve.
@@ -50,6 +51,7 @@ enum class CompactStage { Prepare, Pack, Compact };
 struct CompactProgress {
   CompactStage stage = CompactStage::Compact;
   double density = 0.0, target = 0.0;
+  double start = 0.0;  // the stage's starting density (compaction: the packed density)
   long long steps = 0;
 };
 

@@ -4,10 +4,26 @@
 // clear drop of a plastic aggregate), behaviour class, fragments, break totals, the
 // quasi-static evidence over the loading branch and the inertial number at the strength.
 #include "powdem/analysis/fragments.hpp"
+#include "powdem/analysis/loading_branch.hpp"
 #include "powdem/dem/system.hpp"
 #include "powdem/scene/crush.hpp"
 
 namespace powdem::scene {
+
+// The quasi-static evidence of a loading branch, shared by the loading scenes (crushing:
+// docs/CRUSHING.md "Quasi-static proof"; closed-die compaction: docs/COMPACTION.md
+// "Quasi-static check"): analysis::loading_branch_stats over the branch [strain_from,
+// strain_to], plus the mean kinetic/elastic energy ratio over the same loaded points (stress
+// at least stress_floor). Each scene decides with its own criterion: the crushing test on
+// the mean force imbalance, the compaction on the mean energy ratio.
+struct QuasiStaticEvidence {
+  double max_energy_ratio = 0.0;      // over the branch
+  double mean_energy_ratio = 0.0;     // over the loaded points of the branch (0: none)
+  double mean_force_imbalance = 0.0;  // over the loaded points
+  double max_force_imbalance = 0.0;
+  std::size_t loaded_points = 0;
+};
+QuasiStaticEvidence quasi_static_evidence(const analysis::LoadingBranchInput& branch);
 
 // Fragments of the final state: the pairs held by an intact bridge (aggregates) or touching
 // (agglomerates); significant from n/20 particles (at least 2).

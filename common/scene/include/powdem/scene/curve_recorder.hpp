@@ -6,8 +6,9 @@
 // contact vibrations, docs/CRUSHING.md "Stress and strain"), together with the columns every
 // scene's curve shares (CurveState). The scene turns the means into its own columns.
 #include <algorithm>
-#include <array>
 #include <cstddef>
+#include <span>
+#include <vector>
 #include "powdem/dem/system.hpp"
 
 namespace powdem::scene {
@@ -30,36 +31,48 @@ double mean_coordination(const dem::System& sys);
 // them), coordination, energy ratio and step; strain and max_overlap are the caller's.
 CurveState read_curve_state(const dem::System& sys, std::size_t& breaks_seen);
 
-// K load channels, averaged over each interval between curve points.
-template <std::size_t K>
+// A fixed number of load channels (the crushing scene: 2 platen forces; the compaction:
+// axial and lateral stress and the axial force below each imbalance plane), averaged over
+// each interval between curve points.
 class CurveRecorder {
  public:
-  using Channels = std::array<double, K>;
   struct Point {
-    Channels mean{};   // channel means over the interval's steps
+    std::vector<double> mean;  // channel means over the interval's samples
     CurveState state;
   };
 
-  // Once per step, after the step: the channels' values and the step's largest overlap.
-  void sample(const dem::System& sys, const Channels& values) {
-    for (std::size_t k = 0; k < K; ++k) sums_[k] += values[k];
-    interval_overlap_ = std::max(interval_overlap_, sys.max_overlap_ratio());
-    ++steps_;
-  }
+  explicit CurveRecorder(std::size_t channels) : sums_(channels, 0.0) {}
 
-  // Closes the interval at `strain`: the means over its steps (none: the sums themselves,
+  // Once per step, after the step: the step's largest overlap.
+  void watch(const dem::System& sys) { interval_overlap_ = std::max(interval_overlap_, sys.max_overlap_ratio()); }
+  // One sample of the channels (every step, or every k-th step: the means are over the
+  // samples taken). `values` has one value per channel.
+  void add(std::span<const double> values) {
+    for (std::size_t k = 0; k < sums_.size(); ++k) sums_[k] += values[k];
+    ++samples_;
+  }
+  // Both, for a scene that samples its channels every step.
+  void sample(const dem::System& sys, std::span<const double> values) {
+    watch(sys);
+    add(values);
+  }
+  // Samples taken since the last close().
+  long long samples() const { return samples_; }
+
+  // Closes the interval at `strain`: the means over its samples (none: the sums themselves,
   // zero) and the shared columns; the next interval starts empty.
   Point close(const dem::System& sys, double strain) {
     Point p;
-    const double n = double(std::max(1LL, steps_));
-    for (std::size_t k = 0; k < K; ++k) p.mean[k] = sums_[k] / n;
+    const double n = double(std::max(1LL, samples_));
+    p.mean.resize(sums_.size());
+    for (std::size_t k = 0; k < sums_.size(); ++k) p.mean[k] = sums_[k] / n;
     p.state = read_curve_state(sys, breaks_seen_);
     p.state.strain = strain;
     p.state.max_overlap = interval_overlap_;
     run_overlap_ = std::max(run_overlap_, interval_overlap_);
-    sums_.fill(0.0);
+    std::fill(sums_.begin(), sums_.end(), 0.0);
     interval_overlap_ = 0.0;
-    steps_ = 0;
+    samples_ = 0;
     return p;
   }
 
@@ -67,9 +80,9 @@ class CurveRecorder {
   double max_overlap() const { return run_overlap_; }
 
  private:
-  Channels sums_{};
+  std::vector<double> sums_;
   double interval_overlap_ = 0.0, run_overlap_ = 0.0;
-  long long steps_ = 0;
+  long long samples_ = 0;
   std::size_t breaks_seen_ = 0;
 };
 

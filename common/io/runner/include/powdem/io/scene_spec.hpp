@@ -1,5 +1,5 @@
 #pragma once
-// JSON job spec <-> the scenes' plain C++ specs (ARCHITECTURE rule 7: parsed in one place).
+// JSON job spec <-> the scenes' plain C++ specs (parsed in one place, docs/TEST_TYPES.md).
 // Part of the runner (powdem_runner): it needs the scene headers, which the engine-free
 // powdem_io does not include.
 //
@@ -11,6 +11,7 @@
 #include <string>
 #include <nlohmann/json.hpp>
 #include "powdem/io/spec.hpp"
+#include "powdem/scene/compact_spec.hpp"
 #include "powdem/scene/crush_spec.hpp"
 
 namespace powdem::io {
@@ -35,5 +36,10 @@ scene::CrushSpec parse_crush_spec(const nlohmann::json& spec);
 // The spec with its defaults filled (no "replicas": a CrushSpec is one replica).
 nlohmann::json crush_spec_to_json(const scene::CrushSpec& spec);
 nlohmann::json crush_numerics_to_json(const scene::CrushNumerics& numerics);
+
+// --- The closed-die compaction (docs/COMPACTION.md).
+scene::CompactSpec parse_compact_spec(const nlohmann::json& spec);
+nlohmann::json compact_spec_to_json(const scene::CompactSpec& spec);
+nlohmann::json compact_numerics_to_json(const scene::CompactNumerics& numerics);
 
 }  // namespace powdem::io

@@ -18,6 +18,10 @@ struct TestType {
   // The spec JSON of a default-constructed C++ spec (e.g. crush_spec_to_json(CrushSpec{})):
   // what SpecDefaults compares with the schema's defaults, field by field.
   nlohmann::json (*default_spec)();
+  // The spec as the runner reads it: every schema default and the numerics preset filled
+  // (e.g. crush_spec_to_json(parse_crush_spec(spec))); SpecError for a bad spec. What the
+  // example tests round-trip, for every test type alike.
+  nlohmann::json (*full_spec)(const nlohmann::json& spec);
 };
 
 std::span<const TestType> test_types();
