@@ -25,3 +25,8 @@ gtest_discover_tests(test_service_e2e PROPERTIES LABELS service TIMEOUT 300 DISC
 add_executable(test_service_report test_report.cpp)
 target_link_libraries(test_service_report PRIVATE powdem_service_harness GTest::gtest_main powdem_options powdem_warnings)
 gtest_discover_tests(test_service_report PROPERTIES LABELS service TIMEOUT 300 DISCOVERY_TIMEOUT 30)
+
+# A compact job end to end through powdemd and a worker (docs/TEST_TYPES.md).
+add_executable(test_service_compact test_compact_service.cpp)
+target_link_libraries(test_service_compact PRIVATE powdem_service_harness GTest::gtest_main powdem_options powdem_warnings)
+gtest_discover_tests(test_service_compact PROPERTIES LABELS service TIMEOUT 300 DISCOVERY_TIMEOUT 30)

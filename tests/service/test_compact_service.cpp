@@ -1,0 +1,143 @@
+// A compact job end to end (docs/COMPACTION.md, docs/TEST_TYPES.md): submitted to a real
+// powdemd, run by a real powdem-worker, stored with its curves; `powdem results` shows the
+// compact view's columns, `powdem weibull` refuses (no scalar strength), finished_replicas
+// holds the replicas with NULL crush columns. A tiny volume element (4 samples of 50
+// particles, density 0.2 -> 0.32): a few seconds of CPU per replica.
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <thread>
+#include <gtest/gtest.h>
+#include "harness.hpp"
+
+namespace powdem::test {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kBeat = "200";
+
+// The pattern of test_e2e.cpp: a coordinator on a fresh database, real workers sharing the
+// suite's packing cache.
+struct Pool {
+  TempDir dir;
+  Coordinator co{dir, {"--heartbeat-ms", kBeat, "--liveness", "5"}};
+  std::vector<Process> workers;
+  Pool() { EXPECT_TRUE(wait_ready(co.endpoint, 10)); }
+  void add_worker(const std::string& name) {
+    workers.emplace_back(std::vector<std::string>{POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1",
+                                                  "--heartbeat-ms", kBeat, "--name", name},
+                         dir.file(name + ".log"), std::map<std::string, std::string>{{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
+  }
+  Output client(std::vector<std::string> args) const {
+    args.insert(args.begin(), {POWDEM_PATH, "--server", co.endpoint});
+    return run(args);
+  }
+  std::string logs() const {
+    std::string all = "--- powdemd\n" + read_file(co.log);
+    for (const auto& f : std::filesystem::directory_iterator(dir.path()))
+      if (f.path().extension() == ".log" && f.path().string() != co.log)
+        all += "--- " + f.path().filename().string() + "\n" + read_file(f.path().string());
+    return all;
+  }
+};
+
+constexpr double kFinalDensity = 0.32;
+constexpr int kCurvePoints = 20;
+
+json compact_spec(int replicas) {
+  return {{"name", "compact e2e"},
+          {"test", "compact"},
+          {"bond_state", "agglomerate"},
+          {"diameter", 1e-7},
+          {"particles", 50},
+          {"replicas", replicas},
+          {"seed", 5},
+          {"sample", {{"packing_particles", 2000}}},
+          {"numerics", {{"preset", "fast"}, {"curve_points", kCurvePoints}}},
+          {"compact", {{"samples", 4}, {"packing_density", 0.2}, {"final_density", kFinalDensity}}}};
+}
+
+// The columns of a curve CSV by name (header row, then numbers).
+std::map<std::string, std::vector<double>> read_csv(const std::string& text) {
+  std::istringstream in(text);
+  std::string line, cell;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  for (std::istringstream h(line); std::getline(h, cell, ',');) names.push_back(cell);
+  std::map<std::string, std::vector<double>> cols;
+  while (std::getline(in, line)) {
+    std::istringstream r(line);
+    for (std::size_t k = 0; k < names.size() && std::getline(r, cell, ','); ++k) cols[names[k]].push_back(std::stod(cell));
+  }
+  return cols;
+}
+
+TEST(CompactService, JobRunsStoresItsCurvesAndRefusesWeibull) {
+  Pool pool;
+  pool.add_worker("w");
+  const Output sub = pool.client({"submit", pool.dir.write("compact.json", compact_spec(2).dump()), "--json"});
+  ASSERT_EQ(sub.code, 0) << sub.err;
+  const long long job = json::parse(sub.out)["job"].get<long long>();
+  const Output w = pool.client({"wait", std::to_string(job), "--timeout", "240"});
+  ASSERT_EQ(w.code, 0) << w.err << pool.logs();
+
+  // Stored: two done replicas, each with its curve of curve_points rows.
+  const std::string db = pool.co.db;
+  EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM replicas WHERE state='done'"), 2);
+  EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM curves"), 2);
+  EXPECT_EQ(query_text(db, "SELECT test FROM jobs"), "compact");
+
+  // `results --json`: the compact view's headline fields, checked against the stored curve
+  // (another path: the CSV the worker wrote, not the result block).
+  const Output res = pool.client({"results", std::to_string(job), "--json"});
+  ASSERT_EQ(res.code, 0) << res.err;
+  const json rows = json::parse(res.out);
+  ASSERT_EQ(rows.size(), 2u);
+  for (const auto& r : rows) {
+    SCOPED_TRACE(r.dump());
+    EXPECT_EQ(r["state"], "done");
+    EXPECT_FALSE(r.contains("strength"));
+    const std::string csv = query_text(db, "SELECT c.csv FROM curves c JOIN replicas p ON p.id = c.replica_id "
+                                           "WHERE p.idx = " + r["index"].dump());
+    const auto cols = read_csv(csv);
+    ASSERT_EQ(cols.at("relative_density").size(), std::size_t(kCurvePoints));
+    for (const char* c : {"stress_axial", "stress_lateral", "coordination", "breaks_tensile", "breaks_shear",
+                          "energy_ratio", "heterogeneity"})
+      EXPECT_EQ(cols.count(c), 1u) << c;
+    const double rho_end = cols.at("relative_density").back();
+    EXPECT_GE(rho_end, kFinalDensity);
+    EXPECT_LT(rho_end, kFinalDensity + 0.01);  // stops at the first step past it
+    EXPECT_DOUBLE_EQ(r["D"].get<double>(), rho_end);
+    EXPECT_DOUBLE_EQ(r["stress_axial"].get<double>(), cols.at("stress_axial").back());
+    EXPECT_GT(r["stress_axial"].get<double>(), 0.0);
+    EXPECT_NEAR(r["lateral_ratio"].get<double>(), cols.at("stress_lateral").back() / cols.at("stress_axial").back(),
+                1e-12);
+    EXPECT_DOUBLE_EQ(r["heterogeneity"].get<double>(), cols.at("heterogeneity").back());
+    EXPECT_TRUE(r.value("stress_at_050", json()).is_null());  // 0.5 not reached
+    // Monotone densification: each row denser than the one before.
+    const auto& rho = cols.at("relative_density");
+    for (std::size_t k = 1; k < rho.size(); ++k) EXPECT_GT(rho[k], rho[k - 1]);
+  }
+
+  // The text table names the compact columns after the common ones.
+  const Output text = pool.client({"results", std::to_string(job)});
+  ASSERT_EQ(text.code, 0) << text.err;
+  for (const char* h : {"INDEX", "STATE", "D ", "STRESS_AXIAL", "LATERAL_RATIO", "STRESS_AT_050", "HETEROGENEITY"})
+    EXPECT_NE(text.out.find(h), std::string::npos) << h << "\n" << text.out;
+  EXPECT_EQ(text.out.find("STRENGTH"), std::string::npos) << text.out;
+
+  // weibull refuses, saying why.
+  const Output wb = pool.client({"weibull", std::to_string(job)});
+  EXPECT_NE(wb.code, 0);
+  EXPECT_NE((wb.out + wb.err).find("test 'compact' declares no scalar strength"), std::string::npos)
+      << wb.out << wb.err;
+
+  // finished_replicas: the documented columns, NULL where compaction has none.
+  EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM finished_replicas WHERE test='compact' AND strength IS NULL "
+                          "AND behaviour IS NULL AND D IS NOT NULL AND Z > 0"),
+            2);
+}
+
+}  // namespace
+}  // namespace powdem::test
