@@ -532,8 +532,8 @@ std::vector<std::string> write_report(const std::string& db_file, const std::vec
     << ". Strengths in MPa; the CSV files give every number in SI units (Pa, m): "
        "<a href=\"jobs.csv\">jobs.csv</a>, <a href=\"weibull-points.csv\">weibull-points.csv</a>, "
        "<a href=\"size-scaling.csv\">size-scaling.csv</a>. Replicas that failed or flagged themselves not "
-       "quasi-static are excluded from every fit and counted.</p>\n<h2>Conditions</h2>\n"
-    << table.str();
+       "quasi-static are excluded from every fit and counted.</p>\n";
+  if (!data.empty()) h << "<h2>Conditions</h2>\n" << table.str();
   if (!warnings.empty()) {
     h << "<h2>Warnings</h2><ul class=\"warn\">";
     for (const auto& w : warnings) h << "<li>" << html(w) << "</li>";
@@ -560,7 +560,7 @@ std::vector<std::string> write_report(const std::string& db_file, const std::vec
     }
     if (any_fit) h << "</table>\n";
   }
-  h << "<h2>Weibull plots</h2>\n";
+  if (!data.empty()) h << "<h2>Weibull plots</h2>\n";
   for (const JobData& d : data) {
     if (!d.analysis) continue;
     const std::string stem = "weibull-job" + std::to_string(d.job);

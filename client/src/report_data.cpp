@@ -94,6 +94,16 @@ int cmd_db_query(const std::string& command, const std::string& db_file, long lo
   }
   if (command == "weibull") {
     const JobData d = load_job(db, job);
+    // A test whose finished replicas carry no strength (finished_replicas has NULL there,
+    // e.g. compact): refused as the coordinator's weibull does, not as "not ready".
+    bool done = false, any_strength = false;
+    for (const auto& r : d.replicas) {
+      done |= r["state"] == "done";
+      any_strength |= r["strength"].is_number();
+    }
+    if (done && !any_strength)
+      throw ClientError(kError, "job " + std::to_string(job) + ": test '" + d.info.value("test", std::string("?")) +
+                                    "' declares no scalar strength (no finished replica has one): no Weibull fit");
     if (!d.analysis) throw ClientError(kNotReady, d.no_fit);
     if (json_out) std::cout << d.weibull.dump(2) << "\n";
     else std::cout << "job " << job << ": " << io::weibull_json_text(d.weibull) << "\n";

@@ -133,6 +133,32 @@ TEST(CompactService, JobRunsStoresItsCurvesAndRefusesWeibull) {
   EXPECT_NE((wb.out + wb.err).find("test 'compact' declares no scalar strength"), std::string::npos)
       << wb.out << wb.err;
 
+  // weibull --db (the database read offline) refuses alike.
+  const Output wdb = run({POWDEM_PATH, "weibull", std::to_string(job), "--db", db});
+  EXPECT_NE(wdb.code, 0);
+  EXPECT_NE(wdb.err.find("declares no scalar strength"), std::string::npos) << wdb.err;
+
+  // powdem report: the compaction figure and its table, the mean final density of the
+  // replicas as `results` gave it.
+  const std::string rep = pool.dir.file("report");
+  const Output ro = run({POWDEM_PATH, "report", "--db", db, "--out", rep});
+  ASSERT_EQ(ro.code, 0) << ro.err;
+  EXPECT_GT(std::filesystem::file_size(rep + "/figures/compaction.png"), 1000u);
+  const std::string table = read_file(rep + "/data/compaction.csv");
+  std::istringstream lines(table);
+  std::string header, row;
+  std::getline(lines, header);
+  std::getline(lines, row);
+  EXPECT_EQ(header.rfind("job,condition,replicas,final_density,", 0), 0u) << header;
+  const auto q1 = row.find('"'), q2 = row.find('"', q1 + 1);  // the quoted condition
+  std::istringstream rest(row.substr(q2 + 2));
+  std::string replicas, final_density;
+  std::getline(rest, replicas, ',');
+  std::getline(rest, final_density, ',');
+  EXPECT_EQ(replicas, "2");
+  EXPECT_NEAR(std::stod(final_density), 0.5 * (rows[0]["D"].get<double>() + rows[1]["D"].get<double>()), 1e-12);
+  EXPECT_EQ(read_file(rep + "/index.html").find("Weibull plots"), std::string::npos);
+
   // finished_replicas: the documented columns, NULL where compaction has none.
   EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM finished_replicas WHERE test='compact' AND strength IS NULL "
                           "AND behaviour IS NULL AND D IS NOT NULL AND Z > 0"),
