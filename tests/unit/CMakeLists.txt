@@ -49,3 +49,7 @@ set_tests_properties(deploy.verify_systemd PROPERTIES SKIP_RETURN_CODE 77 TIMEOU
 add_executable(test_loading test_loading.cpp)
 target_link_libraries(test_loading PRIVATE powdem_scene GTest::gtest_main powdem_options powdem_warnings)
 gtest_discover_tests(test_loading)
+# The quasi-static evidence the crushing and compaction summaries share (crush_summary.hpp).
+add_executable(test_quasi_static_evidence test_quasi_static_evidence.cpp)
+target_link_libraries(test_quasi_static_evidence PRIVATE powdem_scene GTest::gtest_main powdem_options powdem_warnings)
+gtest_discover_tests(test_quasi_static_evidence)
