@@ -8,8 +8,8 @@
 # one `powdem report` page per study (OUT_DIR/report-NAME/index.html), and the campaign's
 # table OUT_DIR/validation-table.md (the paper's claims, our numbers with 95 % intervals,
 # verdicts), which docs/VALIDATION.md quotes. Wall times go to OUT_DIR/times.txt.
-# A study already complete in OUT_DIR/validation.db is not run again (delete the folder to
-# start over); STUDIES="sizes mu0" runs a subset.
+# A study already complete in OUT_DIR (same study file) is not run again; a changed study
+# file runs again and its report uses the latest run (delete the folder to start over); STUDIES="sizes mu0" runs a subset.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
 build="$(cd "${1:-$here/build/release}" && pwd)"
@@ -25,20 +25,13 @@ db="$out/validation.db"
 echo "# $(date -u +%FT%TZ) $(git -C "$here" rev-parse --short HEAD 2>/dev/null || echo '?') workers=$workers threads=$threads load: $(cut -d' ' -f1-3 /proc/loadavg)" >> "$out/times.txt"
 for s in $studies; do
   spec="$here/schemas/studies/validation-$s.json"
-  if python3 - "$db.studies.json" "validation-$s" "$spec" <<'PY'
-import itertools, json, sys
-try: recs = json.load(open(sys.argv[1]))["studies"]
-except (OSError, ValueError, KeyError): sys.exit(1)
-sweep = json.load(open(sys.argv[3]))["sweep"]
-n = len(list(itertools.product(*sweep.values())))
-done = [r for r in recs if r.get("name") == sys.argv[2] and len(r.get("points", [])) == n
-        and all(p.get("exit") == 0 for p in r["points"])]
-sys.exit(0 if done else 1)
-PY
+  stamp="$out/validation-$s.done"   # the study file's checksum, written when the study completed
+  if [[ -f "$stamp" ]] && [[ "$(cat "$stamp")" == "$(sha256sum < "$spec")" ]]
   then echo "validation.sh: validation-$s already complete in $db"; else
   start=$(date +%s)
   "$powdem" study run "$spec" --workers "$workers" --threads "$threads" --db "$db" | tee "$out/study-$s.log"
   echo "validation-$s $(( $(date +%s) - start )) s" >> "$out/times.txt"
+  sha256sum < "$spec" > "$stamp"
   fi
   "$powdem" report --study "$spec" --db "$db" --out "$out/report-$s"
 done

@@ -85,8 +85,10 @@ for key, label, paper, src in (("agglomerate, mu = 0.5", "mu = 0.5", 1.2, "sizes
         continue
     g = rows[0]
     n, lo, hi = fnum(g["exponent"]), fnum(g["exponent_ci_low"]), fnum(g["exponent_ci_high"])
-    verdict = "agrees (the paper's value is inside our interval)" if lo <= paper <= hi else \
-        f"differs: our n is {n - paper:+.2f} from the paper's"
+    # The paper gives n to one decimal ("about 1.2"): it agrees when our interval meets
+    # [paper - 0.05, paper + 0.05].
+    verdict = "agrees (our interval meets the paper's value to its one decimal)" if lo <= paper + 0.05 and hi >= paper - 0.05 \
+        else f"differs: our n is {n - paper:+.2f} from the paper's"
     w(f"| 1 | agglomerates ({label}): sigma_0 ~ (2R)^-n with n ~ {paper} (Section 4) | n = {n:.3g} [{lo:.3g}, {hi:.3g}] over "
       f"{g['jobs']} sizes (weighted fit, chi2/dof = {fnum(g['chi2']):.3g}/{g['dof']}); Rumpf's exponent from D, Z: "
       f"{fnum(g['rumpf_exponent']):.3g} | {verdict} |")
