@@ -176,9 +176,24 @@ for r in ag:
         continue
     at_end = sum(1 for x in reps if x["eps"] >= 0.98 * x["strain_max"])
     parts.append(f"{nm(r)}: {at_end}/{len(reps)}")
+# How sigma_0 of agglomerates depends on strain_max: the maximum stress up to 0.05 against
+# the maximum up to 0.1, per replica, from the stored curves (median ratio per size).
+dep = []
+for r in ag:
+    ratios = []
+    for (text,) in db.execute("SELECT cv.csv FROM curves cv JOIN replicas r ON r.id = cv.replica_id"
+                              " WHERE r.job_id = ? AND r.state = 'done'", (int(r["job"]),)):
+        rows = list(csv.DictReader(text.splitlines()))
+        full = max(float(x["stress"]) for x in rows)
+        half = max((float(x["stress"]) for x in rows if float(x["strain"]) <= 0.05), default=math.nan)
+        if full > 0:
+            ratios.append(half / full)
+    if ratios:
+        dep.append(f"{nm(r)}: {statistics.median(ratios):.2f}")
 if parts:
     w("| 8 | strength = the maximum crushing stress (Section 4) | agglomerate replicas whose maximum is at the end of the "
       "test (strain_max = 0.1, no peak: sigma_0 then measures the hardening up to strain_max): " + ", ".join(parts) +
+      "; the maximum up to strain 0.05 over the maximum up to 0.1 (median over replicas): " + ", ".join(dep) +
       " | definition stated (docs/VALIDATION.md) |")
 
 # 10: 5000-particle spot check.
