@@ -68,7 +68,7 @@ struct RunOptions {
 int cmd_run(const RunOptions& options);
 int cmd_sim(const std::string& spec_file, const std::string& out_dir, const std::string& sample, int threads,
             long long replica);
-int cmd_keygen(const std::string& base);
+int cmd_keygen(const std::string& base, bool force = false);
 
 // Waits for a job to end, drawing progress; returns its final status.
 nlohmann::json wait_for(Connection& c, long long job, bool draw, double timeout_s);

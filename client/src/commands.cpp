@@ -11,6 +11,7 @@
 #include "client.hpp"
 #include "powdem/io/spec.hpp"
 #include "powdem/io/text_file.hpp"
+#include "powdem/io/weibull_json.hpp"
 
 namespace powdem::client {
 
@@ -63,15 +64,10 @@ int exit_for_state(const json& s) {
   return kOk;
 }
 
+// The coordinator's `weibull` answer ({job, ...io::weibull_json}) as text: the same lines as
+// `powdem weibull JOB --db FILE` (client/src/report_data.cpp), strengths in MPa.
 std::string weibull_text(const json& w) {
-  return "Weibull (n = " + std::to_string(w["n"].get<int>()) + "): sigma0 = " + num(w["sigma0"]) +
-         " Pa, m = " + num(w["m"], "%.3g") + ", r2 = " + num(w["r2"], "%.4f") +
-         "  (MLE: sigma0 = " + num(w["mle"]["sigma0"]) + " Pa, m = " + num(w["mle"]["m"], "%.3g") + ")" +
-         (w.value("not_quasi_static", 0LL) > 0
-              ? "\n  warning: " + std::to_string(w["not_quasi_static"].get<long long>()) +
-                    " of these replicas flagged themselves not quasi-static (result quasi_static.ok = false: "
-                    "mean platen force imbalance above crush.numerics.imbalance_max; lower crush.numerics.loading_rate)"
-              : std::string());
+  return "job " + std::to_string(w.value("job", 0LL)) + ": " + io::weibull_json_text(w);
 }
 
 json wait_for(Connection& c, long long job, bool draw, double timeout_s) {

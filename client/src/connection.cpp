@@ -25,7 +25,7 @@ void Connection::reconnect() {
     }
   }
   try {
-    socket_->connect(options_.server);
+    proto::connect_endpoint(*socket_, options_.server);
   } catch (const zmq::error_t& e) {
     throw ClientError(kUsage, options_.server + ": " + e.what());
   }

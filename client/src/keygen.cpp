@@ -1,13 +1,14 @@
-// `powdem keygen NAME`: a CURVE key pair in NAME.key (secret, 0600) and NAME.pub.
+// `powdem keygen NAME [--force]`: a CURVE key pair in NAME.key (secret, created 0600) and
+// NAME.pub; an existing pair is refused unless --force (proto::write_keypair).
 #include <cstdio>
 #include "client.hpp"
 
 namespace powdem::client {
 
-int cmd_keygen(const std::string& base) {
+int cmd_keygen(const std::string& base, bool force) {
   try {
     const auto keys = proto::generate_keypair();
-    proto::write_keypair(base, keys);
+    proto::write_keypair(base, keys, force);
     std::printf("%s.key (secret: keep it on this host)\n%s.pub (public: give it to the coordinator's --authorized)\n",
                 base.c_str(), base.c_str());
     return kOk;

@@ -3,8 +3,27 @@
 #include <iostream>
 #include <CLI/CLI.hpp>
 #include "client.hpp"
+#include "powdem/proto/envelope.hpp"
 #include "report.hpp"
 #include "report_data.hpp"
+
+namespace {
+// The last word on any error: never throws (an error text may hold any bytes of a bad input
+// file; as JSON, ill-formed UTF-8 becomes U+FFFD instead of a type_error that would escape
+// this catch block and abort the client).
+int report_error(const std::string& what, int code, bool json_out) noexcept {
+  try {
+    const std::string text = powdem::proto::valid_utf8(what);
+    if (json_out)
+      std::cout << nlohmann::json{{"error", text}, {"exit", code}}.dump(-1, ' ', false,
+                                                                       nlohmann::json::error_handler_t::replace)
+                << "\n";
+    std::cerr << "powdem: " << text << "\n";
+  } catch (...) {
+  }
+  return code;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   using namespace powdem::client;
@@ -67,6 +86,8 @@ int main(int argc, char** argv) {
   add_report_commands(app, report_cli);
   auto* keygen = app.add_subcommand("keygen", "generate a CURVE key pair NAME.key / NAME.pub");
   keygen->add_option("NAME", out_dir, "path without extension")->required();
+  bool keygen_force = false;
+  keygen->add_flag("--force", keygen_force, "replace an existing NAME.key / NAME.pub (refused without it)");
 
   try {
     app.parse(argc, argv);
@@ -75,7 +96,7 @@ int main(int argc, char** argv) {
   }
   try {
     const std::string name = app.get_subcommands().front()->get_name();
-    if (name == "keygen") return cmd_keygen(out_dir);
+    if (name == "keygen") return cmd_keygen(out_dir, keygen_force);
     if (name == "run") return cmd_run(run);
     if (name == "report" || name == "study") return run_report_command(name, report_cli, json_out);
     if (!db_file.empty()) return cmd_db_query(name, db_file, job, out_dir, json_out);
@@ -92,11 +113,10 @@ int main(int argc, char** argv) {
     if (name == "cancel") return cmd_cancel(c, job, json_out);
     return kUsage;
   } catch (const ClientError& e) {
-    if (json_out) std::cout << nlohmann::json{{"error", e.what()}, {"exit", e.code}}.dump() << "\n";
-    std::cerr << "powdem: " << e.what() << "\n";
-    return e.code;
+    return report_error(e.what(), e.code, json_out);
   } catch (const std::exception& e) {
-    std::cerr << "powdem: " << e.what() << "\n";
-    return kError;
+    return report_error(e.what(), kError, json_out);
+  } catch (...) {
+    return report_error("unknown error", kError, json_out);
   }
 }

@@ -18,7 +18,7 @@ Broker::Broker(zmq::context_t& context, Store& store, BrokerOptions options, Clo
   socket_.set(zmq::sockopt::linger, 0);
   socket_.set(zmq::sockopt::router_handover, 1);  // a reconnecting worker keeps its routing id
   if (options_.curve) proto::make_curve_server(socket_, *options_.curve);
-  socket_.bind(options_.bind);
+  proto::bind_endpoint(socket_, options_.bind);  // tcp://localhost:P and [::1] work (docs/SERVICE.md)
   next_heartbeat_ = clock_() + options_.heartbeat_s;
   spdlog::info("powdemd: listening on {}{}", options_.bind, options_.curve ? " (CURVE)" : "");
 }
@@ -37,7 +37,7 @@ void Broker::turn(double timeout_s) {
     if (routed.envelope) {
       on_message(routed.peer, *routed.envelope);
     } else {
-      spdlog::warn("protocol error from {}: {}", routed.peer, routed.error);
+      spdlog::warn("protocol error from {}: {}", proto::printable(routed.peer), routed.error);
       send(routed.peer, Command::Error, {}, {{"error", "protocol error: " + routed.error}, {"code", "bad_request"}});
     }
     if (!(socket_.get(zmq::sockopt::events) & ZMQ_POLLIN)) break;
@@ -66,8 +66,9 @@ void Broker::on_message(const std::string& peer, const proto::Envelope& e) {
       on_worker(peer, e);
     }
   } catch (const std::exception& ex) {
-    spdlog::error("{} from {}: {}", proto::command_name(e.command), peer, ex.what());
-    if (e.command == Command::Request) send(peer, Command::Error, e.job, {{"error", ex.what()}, {"code", "internal"}});
+    spdlog::error("{} from {}: {}", proto::command_name(e.command), proto::printable(peer), proto::valid_utf8(ex.what()));
+    if (e.command == Command::Request)
+      send(peer, Command::Error, e.job, {{"error", proto::valid_utf8(ex.what())}, {"code", "internal"}});
   }
 }
 

@@ -5,12 +5,14 @@
 #include <atomic>
 #include <deque>
 #include <functional>
+#include <map>
 #include <optional>
 #include <set>
 #include <string>
 #include <unordered_map>
 #include <nlohmann/json.hpp>
 #include <zmq.hpp>
+#include "powdem/analysis/weibull_analysis.hpp"
 #include "powdem/proto/envelope.hpp"
 #include "powdem/proto/security.hpp"
 #include "store.hpp"
@@ -59,6 +61,7 @@ class Broker {
   void on_client(const std::string& peer, const proto::Envelope& envelope);
   nlohmann::json handle_request(const nlohmann::json& body);  // requests.cpp
   nlohmann::json job_status(long long job);
+  nlohmann::json weibull(long long job);  // requests.cpp
   nlohmann::json worker_list();
   Worker& touch(const std::string& peer, const nlohmann::json& body);
   void release(Worker& worker);
@@ -74,6 +77,7 @@ class Broker {
   Clock clock_;
   std::unordered_map<std::string, Worker> workers_;  // by routing id
   std::deque<std::string> idle_;
+  std::map<int, analysis::WeibullReference> weibull_references_;  // by sample size
   long long last_job_ = 0;  // round robin position over jobs
   double next_heartbeat_ = 0;
 };

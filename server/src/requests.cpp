@@ -1,7 +1,8 @@
 // Client requests: submit, status, jobs, workers, results, weibull, curves, cancel.
 #include <spdlog/spdlog.h>
 #include "broker.hpp"
-#include "powdem/analysis/weibull.hpp"
+#include "powdem/analysis/weibull_analysis.hpp"
+#include "powdem/io/weibull_json.hpp"
 #include "powdem/io/spec.hpp"
 
 namespace powdem::server {
@@ -50,6 +51,34 @@ json Broker::worker_list() {
   return out;
 }
 
+// The issue-9 analysis of a job (docs/STATISTICS.md), the same numbers as
+// `powdem weibull JOB --db FILE` (client/src/report_data.cpp): the same exclusions, the same
+// analysis and options, io::weibull_json. The simulated reference distributions depend on N
+// only and cost tens of milliseconds in this single-threaded loop: kept per N.
+json Broker::weibull(long long job) {
+  const auto sample = store_.weibull_sample(job);
+  if (!sample)
+    throw RequestError("bad_request", "job " + std::to_string(job) + ": test '" + store_.job_test(job) +
+                                          "' declares no scalar strength (its view has no strength column): "
+                                          "no Weibull fit");
+  const auto& strengths = sample->strengths;
+  try {
+    const int n = static_cast<int>(strengths.size());
+    if (n < 2) (void)analysis::analyse_weibull(strengths);  // throws, with the --db path's message
+    auto ref = weibull_references_.find(n);
+    if (ref == weibull_references_.end()) {
+      if (weibull_references_.size() > 64) weibull_references_.clear();
+      ref = weibull_references_.emplace(n, analysis::weibull_reference(n)).first;
+    }
+    json out = {{"job", job}};
+    out.update(io::weibull_json(analysis::analyse_weibull(strengths, ref->second), sample->excluded));
+    return out;
+  } catch (const std::invalid_argument& err) {
+    throw RequestError("not_ready", "job " + std::to_string(job) + ": no Weibull fit for " +
+                                        std::to_string(strengths.size()) + " usable replicas: " + err.what());
+  }
+}
+
 json Broker::handle_request(const json& body) {
   const std::string op = body.value("op", std::string());
   const double now = clock_();
@@ -89,23 +118,7 @@ json Broker::handle_request(const json& body) {
       spdlog::info("job {} cancelled ({} running replicas stopped)", job, running.size());
       return {{"job", job}, {"state", store_.job(job)["state"]}, {"stopped", running.size()}};
     }
-    const auto found = store_.strengths(job);
-    if (!found)
-      throw RequestError("bad_request", "job " + std::to_string(job) + ": test '" + store_.job_test(job) +
-                                            "' declares no scalar strength (its view has no strength column): "
-                                            "no Weibull fit");
-    const auto& strengths = *found;
-    try {
-      const auto ls = analysis::fit_weibull(strengths);
-      const auto mle = analysis::fit_weibull_mle(strengths);
-      return {{"job", job}, {"n", ls.n}, {"sigma0", ls.sigma0}, {"m", ls.m}, {"r2", ls.r2},
-              {"not_quasi_static", store_.not_quasi_static(job)},
-              {"method", "least squares, P_f = (i-0.3)/(N+0.4)"},
-              {"mle", {{"sigma0", mle.sigma0}, {"m", mle.m}, {"r2", mle.r2}}}};
-    } catch (const std::invalid_argument& err) {
-      throw RequestError("not_ready", "job " + std::to_string(job) + ": no Weibull fit for " +
-                                          std::to_string(strengths.size()) + " finished replicas: " + err.what());
-    }
+    return weibull(job);
   }
   throw RequestError("bad_request", "/op: unknown request '" + op +
                                         "' (submit, status, jobs, workers, results, weibull, curves, cancel)");

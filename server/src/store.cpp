@@ -375,6 +375,44 @@ long long Store::not_quasi_static(long long job) {
   return s.integer(0);
 }
 
+namespace {
+// A result's quasi-static flag: `quasi_static.ok` (schemas/result.schema.json), or a bare
+// boolean `quasi_static`, at the top level or under the test block; null when absent. The
+// same reading as the client's `--db` path (client/src/db_read.cpp), so both give one fit.
+json quasi_static_flag(const json& result, const std::string& test) {
+  for (const json* r : {&result, result.contains(test) ? &result[test] : nullptr}) {
+    if (!r || !r->is_object() || !r->contains("quasi_static")) continue;
+    const json& q = (*r)["quasi_static"];
+    if (q.is_boolean()) return q;
+    if (q.is_object() && q.contains("ok") && q["ok"].is_boolean()) return q["ok"];
+  }
+  return nullptr;
+}
+}  // namespace
+
+std::optional<Store::WeibullSample> Store::weibull_sample(long long job) {
+  const std::string test = job_test(job);
+  const auto columns = headline_columns(test);
+  if (std::find(columns.begin(), columns.end(), "strength") == columns.end()) return std::nullopt;
+  auto s = db_.prepare("SELECT r.state, v.strength, r.result FROM replicas r JOIN " + test_view(test) +
+                       " v ON v.replica_id = r.id WHERE r.job_id=?1 ORDER BY r.idx");
+  s.bind(1, job);
+  WeibullSample out;
+  out.excluded = {{"failed", 0}, {"not_quasi_static", 0}, {"cancelled", 0}, {"unfinished", 0}};
+  while (s.step()) {
+    const std::string state = s.text(0);
+    if (state == "failed") ++out.excluded["failed"];
+    else if (state == "cancelled") ++out.excluded["cancelled"];
+    else if (state != "done") ++out.excluded["unfinished"];
+    else if (!s.null(2) && quasi_static_flag(json::parse(s.text(2), nullptr, false), test) == false)
+      ++out.excluded["not_quasi_static"];
+    else if (s.null(1)) ++out.excluded["failed"];
+    else out.strengths.push_back(s.real(1));
+  }
+  std::sort(out.strengths.begin(), out.strengths.end());
+  return out;
+}
+
 long long Store::queued_count() {
   auto s = db_.prepare("SELECT COUNT(*) FROM replicas WHERE state='queued'");
   s.step();

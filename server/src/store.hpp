@@ -2,6 +2,7 @@
 // The coordinator's persistent state: jobs, replicas (with their leases and attempts),
 // curves and workers in one SQLite database (WAL). Every state change is one transaction,
 // so a crash leaves either the old or the new state, never half of one.
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -63,6 +64,15 @@ class Store {
   std::optional<std::vector<double>> strengths(long long job);
   // Of those, the replicas whose result says quasi_static.ok = false (result.schema.json).
   long long not_quasi_static(long long job);
+  // The sample of the job's Weibull fit and what was left out, by the rules of
+  // `powdem weibull --db` (docs/STATISTICS.md): used = done, quasi-static, with a strength;
+  // excluded: failed (a done replica without a strength counts as failed), not_quasi_static,
+  // cancelled, unfinished (queued or running). std::nullopt as strengths() does.
+  struct WeibullSample {
+    std::vector<double> strengths;  // ascending, Pa
+    std::map<std::string, long long> excluded;
+  };
+  std::optional<WeibullSample> weibull_sample(long long job);
   std::string replica_state(long long replica);
   long long queued_count();
 

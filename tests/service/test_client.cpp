@@ -2,6 +2,7 @@
 // security (CURVE + ZAP), and load from several clients at once.
 #include <atomic>
 #include <csignal>
+#include <filesystem>
 #include <thread>
 #include <gtest/gtest.h>
 #include "harness.hpp"
@@ -111,18 +112,59 @@ TEST(Client, JsonOutputsForScripts) {
   o = client(co, {"weibull", std::to_string(job), "--json"});
   ASSERT_EQ(o.code, 0) << o.err;
   const json w = json::parse(o.out);
-  EXPECT_EQ(w["n"], 4);
-  EXPECT_GT(w["sigma0"].get<double>(), 1e6);
-  EXPECT_GT(w["m"].get<double>(), 0);
-  EXPECT_GT(w["r2"].get<double>(), 0.8);
-  EXPECT_EQ(w["not_quasi_static"], 1);  // replica 0 of the scripted worker
+  EXPECT_EQ(w["n"], 3);                            // replica 0 of the scripted worker is excluded:
+  EXPECT_EQ(w["excluded"]["not_quasi_static"], 1);  // it flagged itself not quasi-static
+  EXPECT_GT(w["mle"]["sigma0"].get<double>(), 1e6);
+  EXPECT_GT(w["least_squares"]["r2"].get<double>(), 0.8);
   o = client(co, {"weibull", std::to_string(job)});
-  EXPECT_NE(o.out.find("1 of these replicas flagged themselves not quasi-static"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("excluded: 1 not_quasi_static"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find(" MPa"), std::string::npos) << o.out;
   o = client(co, {"curves", std::to_string(job), "--out", dir.file("curves")});
   EXPECT_EQ(o.code, 0);
   EXPECT_NE(read_file(dir.file("curves/replica-0003.csv")).find("strain,stress"), std::string::npos);
   o = client(co, {"jobs", "--json"});
   EXPECT_EQ(json::parse(o.out)[0]["state"], "done");
+}
+
+// `powdem weibull JOB` asks the coordinator; `--db FILE` reads the file: the same analysis
+// (issue-9 format, docs/STATISTICS.md), the same exclusions, the same text, byte for byte.
+TEST(Client, CoordinatorWeibullEqualsTheDatabaseFileReading) {
+  TempDir dir;
+  Coordinator co(dir);
+  ASSERT_TRUE(wait_ready(co.endpoint, 10));
+  Output o = client(co, {"submit", dir.write("spec.json", small_spec(9).dump()), "--json"});
+  ASSERT_EQ(o.code, 0) << o.err;
+  const std::string job = std::to_string(json::parse(o.out)["job"].get<long long>());
+  ScriptedWorker w(co.endpoint, "w");
+  w.ready();
+  for (int k = 0; k < 9; ++k) {
+    auto work = w.expect(Command::Work, 5);
+    ASSERT_TRUE(work);
+    if (work->body["index"] == 1) {  // a real failure: excluded as "failed"
+      w.send(Command::Failed, work->job, {{"replica", work->body["replica"]}, {"kind", "run"}, {"error", "blow-up"}});
+    } else {  // index 0 flags itself not quasi-static (ScriptedWorker::result)
+      w.result(*work, 1e6 * (1.0 + 0.1 * work->body["index"].get<double>() * work->body["index"].get<double>()));
+    }
+    ASSERT_TRUE(w.expect(Command::Reply, 5));
+    w.ready();
+  }
+  ASSERT_TRUE(eventually([&] { return query_text(co.db, "SELECT state FROM jobs") == "done"; }, 10));
+  const Output live = client(co, {"weibull", job, "--json"});
+  const Output file = run({POWDEM_PATH, "weibull", job, "--db", co.db, "--json"});
+  ASSERT_EQ(live.code, 0) << live.err;
+  ASSERT_EQ(file.code, 0) << file.err;
+  const json a = json::parse(live.out), b = json::parse(file.out);
+  EXPECT_EQ(a, b) << live.out << "\n---\n" << file.out;
+  EXPECT_EQ(a["n"], 7);
+  EXPECT_EQ(a["excluded"]["failed"], 1);
+  EXPECT_EQ(a["excluded"]["not_quasi_static"], 1);
+  for (const char* key : {"least_squares", "mle", "goodness_of_fit"}) EXPECT_TRUE(a[key].is_object()) << key;
+  EXPECT_TRUE(a["mle"]["sigma0_ci"].is_array());
+  EXPECT_EQ(client(co, {"weibull", job}).out, run({POWDEM_PATH, "weibull", job, "--db", co.db}).out);
+  // Fewer than 2 usable replicas: exit 8 both ways.
+  o = client(co, {"submit", dir.write("one.json", small_spec(1).dump()), "--json"});
+  const std::string lonely = std::to_string(json::parse(o.out)["job"].get<long long>());
+  EXPECT_EQ(client(co, {"weibull", lonely}).code, 8);
 }
 
 TEST(Security, PublicAddressNeedsKeys) {
@@ -165,6 +207,79 @@ TEST(Security, WorkerWithWrongKeyIsNeverGivenWork) {
   EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM replicas WHERE worker='intruder'"), 0);
   EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM workers WHERE name='intruder'"), 0);
   EXPECT_NE(read_file(co.log).find("zap: rejected"), std::string::npos);
+}
+
+// Issue 10, "smaller things": keygen never overwrites a key pair silently; the secret file is
+// created 0600.
+TEST(Security, KeygenRefusesToOverwriteWithoutForce) {
+  TempDir dir;
+  ASSERT_EQ(run({POWDEM_PATH, "keygen", dir.file("k")}).code, 0);
+  const std::string before = read_file(dir.file("k.key"));
+  const Output again = run({POWDEM_PATH, "keygen", dir.file("k")});
+  EXPECT_EQ(again.code, 1);
+  EXPECT_NE(again.err.find("k.key: exists"), std::string::npos) << again.err;
+  EXPECT_NE(again.err.find("--force"), std::string::npos) << again.err;
+  EXPECT_EQ(read_file(dir.file("k.key")), before);
+  ASSERT_EQ(run({POWDEM_PATH, "keygen", dir.file("k"), "--force"}).code, 0);
+  EXPECT_NE(read_file(dir.file("k.key")), before);
+  EXPECT_EQ(proto::read_public_key(dir.file("k.key")), proto::read_public_key(dir.file("k.pub")));
+  EXPECT_EQ(std::filesystem::status(dir.file("k.key")).permissions() & std::filesystem::perms::all,
+            std::filesystem::perms::owner_read | std::filesystem::perms::owner_write);
+}
+
+// The worker, like the coordinator, refuses a non-private endpoint without keys (exit 2).
+TEST(Security, WorkerRefusesAPublicEndpointWithoutKeys) {
+  TempDir dir;
+  const Output o = run({POWDEM_WORKER_PATH, "--connect", "tcp://192.0.2.1:5555"});
+  EXPECT_EQ(o.code, 2) << o.out << o.err;
+  EXPECT_NE((o.out + o.err).find("refusing to connect to tcp://192.0.2.1:5555"), std::string::npos) << o.out << o.err;
+  EXPECT_EQ(run({POWDEM_WORKER_PATH, "--connect", "ipc://@powdem-abstract"}).code, 2);
+}
+
+// tcp://localhost:P is loopback (docs/SERVICE.md): powdemd binds it, clients and workers reach it.
+TEST(Client, LocalhostEndpointBindsAndConnects) {
+  TempDir dir;
+  const std::string port = free_tcp_endpoint().substr(std::string("tcp://127.0.0.1:").size());
+  Process p({POWDEMD_PATH, "--bind", "tcp://localhost:" + port, "--db", dir.file("x.db")}, dir.file("log"));
+  ASSERT_TRUE(wait_ready("tcp://127.0.0.1:" + port, 10)) << read_file(dir.file("log"));
+  const Output o = run({POWDEM_PATH, "--server", "tcp://localhost:" + port, "jobs", "--json"});
+  EXPECT_EQ(o.code, 0) << o.err << read_file(dir.file("log"));
+  EXPECT_EQ(o.out, "[]\n");
+}
+
+// Whatever bytes a spec file holds, the client answers with an exit code and a message,
+// never an abort; with --json the error is valid JSON on stdout.
+TEST(Client, NeverAbortsOnBadInputWithOrWithoutJson) {
+  TempDir dir;
+  Coordinator co(dir);
+  ASSERT_TRUE(wait_ready(co.endpoint, 10));
+  const std::vector<std::string> bad = {
+      std::string("{\"test\": \"crush\", \"bond_state\": \"agglomerate\", \"diameter\": 1e-7, \"\xff\xfe\": 1}"),
+      std::string("{\"test\": \"crush\", \"n\xc3\": 1}"),
+      "{\"diameter\": 1e99999}",
+      std::string(5000, '['),
+      std::string("{\"a\":1}\0garbage", 16),
+      "\xff",
+      "",
+  };
+  int k = 0;
+  for (const auto& text : bad) {
+    const std::string file = dir.write("bad" + std::to_string(k++) + ".json", text);
+    for (bool as_json : {false, true}) {
+      std::vector<std::string> args = {"submit", file};
+      if (as_json) args.insert(args.begin(), "--json");
+      const Output o = client(co, args);
+      EXPECT_GT(o.code, 0) << file << (as_json ? " --json" : "") << ": " << o.err;
+      EXPECT_LT(o.code, 128) << file << (as_json ? " --json" : "") << ": killed by a signal: " << o.err;
+      if (as_json) {
+        const json j = json::parse(o.out, nullptr, false);
+        ASSERT_FALSE(j.is_discarded()) << o.out;
+        EXPECT_EQ(j["exit"], o.code);
+        EXPECT_TRUE(j["error"].is_string());
+      }
+    }
+  }
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM jobs"), 0);
 }
 
 TEST(Load, DozensOfJobsFromSeveralClientsAllComplete) {

@@ -76,8 +76,9 @@ TEST(EndToEnd, TwoWorkersResultsAndWeibull) {
   const Output wb = pool.client({"weibull", std::to_string(job), "--json"});
   ASSERT_EQ(wb.code, 0) << wb.err;
   const json fit = json::parse(wb.out);
-  EXPECT_EQ(fit["n"], 4);
-  EXPECT_GT(fit["sigma0"].get<double>(), 0);
+  // Every replica is either fitted or excluded for being flagged not quasi-static.
+  EXPECT_EQ(fit["n"].get<int>() + fit["excluded"]["not_quasi_static"].get<int>(), 4) << wb.out;
+  EXPECT_GT(fit["mle"]["sigma0"].get<double>(), 0);
   // Both workers took part.
   EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(DISTINCT worker) FROM replicas"), 2);
   EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM curves"), 4);
@@ -295,7 +296,8 @@ TEST(EndToEnd, PowdemRunLocalPool) {
   const Output o = run({POWDEM_PATH, "run", spec_file, "--workers", "2"}, {{"POWDEM_CACHE", POWDEM_TEST_CACHE}},
                        dir.path());
   ASSERT_EQ(o.code, 0) << o.out << o.err << read_file(dir.file("powdem-run.log"));
-  EXPECT_NE(o.out.find("Weibull (n = 3)"), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find("Weibull (n = "), std::string::npos) << o.out;
+  EXPECT_NE(o.out.find(" MPa"), std::string::npos) << o.out;
   EXPECT_EQ(query_int(dir.file("powdem.db"), "SELECT COUNT(*) FROM finished_replicas"), 3);
   EXPECT_NE(read_file(dir.file("powdem-job-1/results.json")).find("\"done\""), std::string::npos);
   // One non-empty CSV per finished replica, the same text as the database holds.

@@ -28,6 +28,13 @@ int main(int argc, char** argv) {
     spdlog::error("{}", error);
     return daemon::kExitUsage;
   }
+  // As the coordinator: a non-private endpoint only with CURVE (docs/SERVICE.md, Security),
+  // so a worker never sends results in clear text over a network, nor to whoever answers.
+  if (key_file.empty() && !proto::is_loopback_endpoint(options.connect)) {
+    spdlog::error("refusing to connect to {}: a non-loopback address needs CURVE keys (--key and --server-key)",
+                  options.connect);
+    return daemon::kExitUsage;
+  }
   if (!cache.empty()) ::setenv("POWDEM_CACHE", cache.c_str(), 1);
   auto& signals = daemon::install_stop_signals();
   try {

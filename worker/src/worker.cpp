@@ -81,7 +81,7 @@ void Worker::connect() {
   socket_->set(zmq::sockopt::linger, 0);
   socket_->set(zmq::sockopt::routing_id, options_.name);
   if (options_.key) proto::make_curve_client(*socket_, *options_.key, options_.server_key);
-  socket_->connect(options_.connect);
+  proto::connect_endpoint(*socket_, options_.connect);
 }
 
 void Worker::send(Command command, const std::string& job, json body) {
@@ -171,7 +171,10 @@ void Worker::on_message(const proto::Envelope& e, bool stopping) {
 int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
   connect();
   send(Command::Ready, {}, hello());
-  spdlog::info("worker {} connected to {} ({} threads)", options_.name, options_.connect, options_.threads);
+  // "connected" only once the coordinator answers: a peer refused by the handshake (CURVE
+  // key not authorised, wrong --server-key) hears nothing, and says so below.
+  spdlog::info("worker {} connecting to {} ({} threads)", options_.name, options_.connect, options_.threads);
+  bool heard = false;
   auto last_heard = Steady::now(), last_sent = Steady::now(), last_progress = Steady::now();
   double backoff = options_.heartbeat_s;
   auto next_reconnect = Steady::now();
@@ -185,10 +188,23 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
     }
     if (abort && busy_) cancel_ = true;
     if (stopping && !busy_ && (!pending_ || seconds_since(stop_since) > 10 * options_.heartbeat_s)) break;
-    if (auto e = proto::receive(*socket_, 100)) {
+    // No message stops the worker: a malformed one is logged and dropped (docs/SERVICE.md).
+    std::optional<proto::Envelope> e;
+    try {
+      e = proto::receive(*socket_, 100);
+    } catch (const proto::ProtocolError& err) {
+      spdlog::warn("dropped a malformed message: {}", err.what());
+    }
+    if (e) {
+      if (!heard) spdlog::info("worker {}: connected to {}", options_.name, options_.connect);
+      heard = true;
       last_heard = Steady::now();
       backoff = options_.heartbeat_s;
-      on_message(*e, stopping);
+      try {
+        on_message(*e, stopping);
+      } catch (const std::exception& err) {  // a field of the wrong type
+        spdlog::warn("dropped a bad {} message: {}", proto::command_name(e->command), proto::valid_utf8(err.what()));
+      }
     }
     collect(stopping);
     const json current = busy_ ? json(replica_) : json(nullptr);
@@ -209,8 +225,10 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
       // Paranoid Pirate: the coordinator is silent; reconnect, then again after an
       // exponential back-off. The loop never sleeps, so heartbeats keep going out and a
       // coordinator that comes back hears from us at once.
-      spdlog::warn("coordinator silent for {:.1f} s: reconnecting (next try in {:.1f} s)", seconds_since(last_heard),
-                   backoff);
+      spdlog::warn("coordinator silent for {:.1f} s: reconnecting (next try in {:.1f} s){}", seconds_since(last_heard),
+                   backoff, heard ? "" : options_.key ? "; never answered: is this worker's key authorised "
+                                                        "(powdemd --workers) and --server-key the coordinator's?"
+                                                      : "; never answered");
       connect();
       if (busy_) {
         json beat = hello();
