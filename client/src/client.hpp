@@ -1,6 +1,7 @@
 #pragma once
 // The powdem client: talks only to the coordinator (one request, one answer), except
 // `sim`, which runs one replica in-process, and `run`, which starts a private pool.
+#include <functional>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -69,6 +70,11 @@ int cmd_run(const RunOptions& options);
 int cmd_sim(const std::string& spec_file, const std::string& out_dir, const std::string& sample, int threads,
             long long replica);
 int cmd_keygen(const std::string& base, bool force = false);
+
+// Reads and checks a job spec file (commands.cpp). ClientError(kBadSpec) naming the file once:
+// read_json_file's errors name it already, the schema's are prefixed with it. `edit` runs
+// between reading and checking (sim --sample).
+nlohmann::json read_spec_file(const std::string& file, const std::function<void(nlohmann::json&)>& edit = {});
 
 // Waits for a job to end, drawing progress; returns its final status.
 nlohmann::json wait_for(Connection& c, long long job, bool draw, double timeout_s);

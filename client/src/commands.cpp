@@ -91,14 +91,24 @@ json wait_for(Connection& c, long long job, bool draw, double timeout_s) {
   }
 }
 
-int cmd_submit(Connection& c, const std::string& spec_file, bool json_out) {
+json read_spec_file(const std::string& file, const std::function<void(json&)>& edit) {
   json spec;
   try {
-    spec = io::read_json_file(spec_file);
+    spec = io::read_json_file(file);  // strict (io/json_text.hpp); its errors name the file
+  } catch (const io::SpecError& e) {
+    throw ClientError(kBadSpec, e.what());
+  }
+  if (edit) edit(spec);
+  try {
     io::check_job_spec(spec);  // refuse bad input before it travels
   } catch (const io::SpecError& e) {
-    throw ClientError(kBadSpec, spec_file + ": " + e.what());
+    throw ClientError(kBadSpec, file + ": " + e.what());
   }
+  return spec;
+}
+
+int cmd_submit(Connection& c, const std::string& spec_file, bool json_out) {
+  const json spec = read_spec_file(spec_file);
   const json r = c.request("submit", {{"spec", spec}});
   if (json_out) print_json({{"job", r["job"]}});
   else std::cout << r["job"].get<long long>() << "\n";

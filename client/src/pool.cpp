@@ -97,13 +97,7 @@ void write_file(const fs::path& path, const std::string& text) {
 }  // namespace
 
 int cmd_run(const RunOptions& options) {
-  json spec;
-  try {
-    spec = io::read_json_file(options.spec_file);
-    io::check_job_spec(spec);
-  } catch (const io::SpecError& e) {
-    throw ClientError(kBadSpec, options.spec_file + ": " + e.what());
-  }
+  const json spec = read_spec_file(options.spec_file);
   const std::string endpoint = "ipc://" + (fs::temp_directory_path() / ("powdem-run-" + std::to_string(::getpid()))).string();
   const std::string log = "powdem-run.log";
   std::signal(SIGINT, on_interrupt);

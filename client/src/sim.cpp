@@ -9,11 +9,10 @@ namespace powdem::client {
 
 int cmd_sim(const std::string& spec_file, const std::string& out_dir, const std::string& sample, int threads,
             long long replica) {
-  nlohmann::json spec;
+  nlohmann::json spec = read_spec_file(spec_file, [&](nlohmann::json& s) {
+    if (!sample.empty() && s.is_object()) s["sample"]["sample_file"] = sample;
+  });
   try {
-    spec = io::read_json_file(spec_file);
-    if (!sample.empty()) spec["sample"]["sample_file"] = sample;
-    io::check_job_spec(spec);
     // The seed of replica `replica` of this job, as a worker would use it.
     spec["seed"] = io::replica_seed(spec.value("seed", std::uint64_t{1}), static_cast<std::uint64_t>(replica));
     io::ReplicaOptions options;

@@ -18,6 +18,7 @@ configure_file(src/schema_texts.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/pow
 
 add_library(powdem_io STATIC
   src/spec_check.cpp
+  src/json_text.cpp
   src/text_file.cpp
   src/xyzr.cpp
   src/sample_file.cpp

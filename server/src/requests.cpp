@@ -3,6 +3,7 @@
 #include "broker.hpp"
 #include "powdem/analysis/weibull_analysis.hpp"
 #include "powdem/io/weibull_json.hpp"
+#include "powdem/io/json_text.hpp"
 #include "powdem/io/spec.hpp"
 
 namespace powdem::server {
@@ -84,9 +85,14 @@ json Broker::handle_request(const json& body) {
   const double now = clock_();
   if (op == "submit") {
     if (!body.contains("spec")) throw RequestError("bad_request", "/spec: required");
-    json spec;
+    json spec = body["spec"];
+    // As for a spec file (io/json_text.hpp): no U+0000 anywhere (named in full, where the
+    // validator's message would be cut at it), and 60.0 or 1e2 is the integer it writes.
+    if (const std::string at = io::find_nul_string(spec); !at.empty())
+      throw RequestError("bad_spec", at + ": holds U+0000 (NUL), which no field name or value accepts");
+    io::integral_numbers_to_integers(spec);
     try {
-      spec = io::validate_job_spec(body["spec"]);
+      spec = io::validate_job_spec(spec);
     } catch (const io::SpecError& err) {
       throw RequestError("bad_spec", err.what());
     }

@@ -256,6 +256,8 @@ TEST(Client, NeverAbortsOnBadInputWithOrWithoutJson) {
   const std::vector<std::string> bad = {
       std::string("{\"test\": \"crush\", \"bond_state\": \"agglomerate\", \"diameter\": 1e-7, \"\xff\xfe\": 1}"),
       std::string("{\"test\": \"crush\", \"n\xc3\": 1}"),
+      "{\"test\": \"crush\", \"bond_state\": \"agglomerate\", \"diameter\": 1e-7, \"diameter\": 2e-7}",
+      "{\"test\": \"crush\", \"bond_state\": \"agglomerate\", \"diameter\": 1e-7, \"x\\u0000y\": 1}",
       "{\"diameter\": 1e99999}",
       std::string(5000, '['),
       std::string("{\"a\":1}\0garbage", 16),
@@ -269,8 +271,9 @@ TEST(Client, NeverAbortsOnBadInputWithOrWithoutJson) {
       std::vector<std::string> args = {"submit", file};
       if (as_json) args.insert(args.begin(), "--json");
       const Output o = client(co, args);
-      EXPECT_GT(o.code, 0) << file << (as_json ? " --json" : "") << ": " << o.err;
-      EXPECT_LT(o.code, 128) << file << (as_json ? " --json" : "") << ": killed by a signal: " << o.err;
+      EXPECT_EQ(o.code, 3) << file << (as_json ? " --json" : "") << ": " << o.err;  // a refused spec, never 1 or 134
+      // The file is named once (read_json_file names it; the client adds nothing).
+      EXPECT_EQ(o.err.find(file), o.err.rfind(file)) << o.err;
       if (as_json) {
         const json j = json::parse(o.out, nullptr, false);
         ASSERT_FALSE(j.is_discarded()) << o.out;
@@ -280,6 +283,17 @@ TEST(Client, NeverAbortsOnBadInputWithOrWithoutJson) {
     }
   }
   EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM jobs"), 0);
+  // The refusals name what is wrong.
+  EXPECT_NE(client(co, {"submit", dir.file("bad2.json")}).err.find("duplicate key \"diameter\""), std::string::npos);
+  EXPECT_NE(client(co, {"submit", dir.file("bad3.json")}).err.find("x\\u0000y"), std::string::npos);
+  EXPECT_NE(client(co, {"submit", dir.file("bad4.json")}).err.find("overflow"), std::string::npos);
+  // An integer written 60.0 or 1e1 is an integer (JSON Schema draft 7).
+  json ok = small_spec(1);
+  ok.erase("particles");
+  const std::string file = dir.write("floats.json", ok.dump().substr(0, ok.dump().size() - 1) + ", \"particles\": 60.0}");
+  const Output o = client(co, {"submit", file});
+  EXPECT_EQ(o.code, 0) << o.err;
+  EXPECT_EQ(query_int(co.db, "SELECT particles FROM jobs"), 60);
 }
 
 TEST(Load, DozensOfJobsFromSeveralClientsAllComplete) {

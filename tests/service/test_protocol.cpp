@@ -33,8 +33,11 @@ TEST(Protocol, BadInputOverTheWireIsRefusedAndNothingStored) {
       {{{"test", "crush"}, {"bond_state", "agglomerate"}, {"diameter", 1e-7}, {"material", {{"mu", -1}}}},
        "/material/mu: must be >= 0"},
       {{{"test", "crush"}, {"bond_state", "agglomerate"}, {"diameter", 1e-7}, {"replicas", 0}}, "/replicas: must be >= 1"},
-      {{{"test", "crush"}, {"bond_state", "agglomerate"}, {"diameter", 1e-7}, {"particles", 1e9}},
+      {{{"test", "crush"}, {"bond_state", "agglomerate"}, {"diameter", 1e-7}, {"particles", 2.5}},
        "/particles: must be of type integer"},
+      // 1e9 is an integer (JSON Schema draft 7: no fractional part), and too large.
+      {{{"test", "crush"}, {"bond_state", "agglomerate"}, {"diameter", 1e-7}, {"particles", 1e9}},
+       "/particles: must be <= 100000"},
       {{{"test", "crush"}, {"bond_state", "agglomerate"}, {"diameter", 1e-7}, {"colour", "red"}},
        "/colour: unknown field"},
       {{{"test", "crush"}, {"bond_state", "agglomerate"}, {"diameter", "big"}}, "/diameter: must be of type number"},
@@ -68,6 +71,38 @@ TEST(Protocol, BadInputOverTheWireIsRefusedAndNothingStored) {
   EXPECT_EQ(ask(co.endpoint, {{"op", "results"}, {"job", 12345}})["code"], "not_found");
   EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM jobs"), 0);
   EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM replicas"), 0);
+}
+
+// Issue 10, "Specs", over the wire: a duplicate key anywhere in a body is a refusal, a key
+// holding U+0000 is named in full, integers written 60.0 are integers.
+TEST(Protocol, StrictJsonOverTheWire) {
+  TempDir dir;
+  Coordinator co(dir);
+  ASSERT_TRUE(wait_ready(co.endpoint, 10));
+  RawClient raw(co.endpoint);
+  raw.send_raw({"POWDEM1", "\x20", "",
+                R"({"op": "submit", "spec": {"test": "crush", "bond_state": "agglomerate", "diameter": 1e-7, "diameter": 1}})"});
+  auto r = raw.receive(5000);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->command, Command::Error);
+  EXPECT_NE(r->body["error"].get<std::string>().find("duplicate key \"diameter\" at /spec/diameter"), std::string::npos)
+      << r->body.dump();
+  json spec = small_spec(1);
+  spec[std::string("col\0our", 7)] = 1;
+  const json nul = ask(co.endpoint, {{"op", "submit"}, {"spec", spec}});
+  EXPECT_EQ(nul["code"], "bad_spec");
+  EXPECT_NE(nul["error"].get<std::string>().find("/col\\u0000our"), std::string::npos) << nul.dump();
+  json floats = small_spec(2);
+  floats.erase("particles");
+  floats.erase("replicas");
+  const std::string text = floats.dump();
+  raw.send_raw({"POWDEM1", "\x20", "",
+                R"({"op": "submit", "spec": )" + text.substr(0, text.size() - 1) + R"(, "particles": 300.0, "replicas": 2e0}})"});
+  r = raw.receive(5000);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->command, Command::Reply) << r->body.dump();
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM jobs"), 1);
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM replicas"), 2);
 }
 
 TEST(Protocol, DuplicateResultIsStoredExactlyOnce) {

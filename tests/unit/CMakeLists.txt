@@ -24,6 +24,10 @@ add_executable(test_spec_check test_spec_check.cpp)
 target_link_libraries(test_spec_check PRIVATE powdem_io valijson GTest::gtest_main powdem_options powdem_warnings)
 target_compile_definitions(test_spec_check PRIVATE POWDEM_SCHEMA_DIR="${PROJECT_SOURCE_DIR}/schemas")
 gtest_discover_tests(test_spec_check)
+# The strict JSON parser of spec files and wire bodies (common/io/src/json_text.cpp).
+add_executable(test_json_text test_json_text.cpp)
+target_link_libraries(test_json_text PRIVATE powdem_io GTest::gtest_main powdem_options powdem_warnings)
+gtest_discover_tests(test_json_text)
 # JSON -> scene structs (common/io/runner/src/scene_spec.cpp).
 add_executable(test_spec_parse test_spec_parse.cpp)
 target_link_libraries(test_spec_parse PRIVATE powdem_runner GTest::gtest_main powdem_options powdem_warnings)

@@ -245,6 +245,10 @@ TEST(EnvelopeFuzz, SpecificRefusals) {
   EXPECT_THROW(proto::decode(to_messages({"peer"}), 5), ProtocolError);
   EXPECT_EQ(decode_error({tag, request, "", "{\"a\":" + std::string(64, '[') + std::string(64, ']') + "}"}),
             "(accepted)");
+  // Strict JSON (io/json_text.hpp): a duplicate key, bytes after the body.
+  EXPECT_NE(decode_error({tag, request, "", "{\"op\": \"jobs\", \"op\": \"submit\"}"}).find("duplicate key \"op\" at /op"),
+            std::string::npos);
+  EXPECT_NE(decode_error({tag, request, "", std::string("{}\0{}", 5)}).find("NUL byte"), std::string::npos);
 }
 
 TEST(EnvelopeFuzz, HostileFramesThroughRouterAndDealer) {

@@ -15,6 +15,7 @@
 #include <valijson/validator.hpp>
 #pragma GCC diagnostic pop
 #include "powdem/io/spec.hpp"
+#include "powdem/io/json_text.hpp"
 #include "powdem/io/schema_texts.hpp"  // generated at build time from schemas/
 
 namespace powdem::io {
@@ -194,7 +195,7 @@ std::string_view result_schema_text() { return generated::kResultSchema; }
 
 nlohmann::json parse_json_text(std::string_view text, std::string_view origin) {
   try {
-    return json::parse(text);
+    return parse_strict_json(text);  // json_text.hpp: duplicate keys, trailing bytes, overflow, depth
   } catch (const json::parse_error& e) {
     throw SpecError(std::string(origin) + ": malformed JSON at byte " + std::to_string(e.byte) + ": " + e.what());
   }

@@ -1,4 +1,5 @@
 #include "powdem/proto/envelope.hpp"
+#include "powdem/io/json_text.hpp"
 #include <array>
 #include <charconv>
 #include <limits>
@@ -77,13 +78,15 @@ void check_job(std::string_view job) {
 }
 
 nlohmann::json parse_body(std::string_view text) {
-  const auto limit_depth = [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
-    if (depth > kMaxBodyDepth)
-      throw ProtocolError("JSON body nested deeper than " + std::to_string(kMaxBodyDepth) + " levels");
-    return true;
-  };
+  // Strict (io/json_text.hpp): a duplicate key is refused, not "last one wins", nothing may
+  // follow the body, numbers keep their written type (results store 1500000.0 as written),
+  // strings may hold U+0000 (the coordinator refuses them in specs, naming the field).
+  io::StrictJsonOptions options;
+  options.integral_numbers_as_integers = false;
+  options.refuse_nul_strings = false;
+  options.max_depth = kMaxBodyDepth;
   try {
-    return nlohmann::json::parse(text, limit_depth);
+    return io::parse_strict_json(text, options);
   } catch (const nlohmann::json::exception& err) {
     // parse_error (syntax, ill-formed UTF-8) and out_of_range (1e99999, 5000 digits): the
     // text quotes the offending bytes, so it is made valid UTF-8 before it goes anywhere.
