@@ -9,7 +9,7 @@ int cmd_keygen(const std::string& base, bool force) {
   try {
     const auto keys = proto::generate_keypair();
     proto::write_keypair(base, keys, force);
-    std::printf("%s.key (secret: keep it on this host)\n%s.pub (public: give it to the coordinator's --authorized)\n",
+    std::printf("%s.key (secret: keep it on this host)\n%s.pub (public: give it to the coordinator's --clients or --workers)\n",
                 base.c_str(), base.c_str());
     return kOk;
   } catch (const std::runtime_error& e) {

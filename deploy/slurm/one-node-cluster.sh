@@ -17,7 +17,7 @@
 #
 # How it maps to a real cluster (docs/DEPLOY.md, "Slurm"):
 #   - the coordinator: one long-lived host the compute nodes reach (powdemd.service), on a
-#     routable address, so with CURVE keys (--curve-key, --authorized): here it is this host
+#     routable address, so with CURVE keys (--curve-key, --clients, --workers): here it is this host
 #     on tcp://127.0.0.1, which is loopback and needs none;
 #   - munge and slurm.conf: the site's, already there; the same munge.key on every node;
 #   - workers: `sbatch --partition=PART --nodes=N --ntasks-per-node=K --cpus-per-task=T

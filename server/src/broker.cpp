@@ -35,30 +35,59 @@ void Broker::turn(double timeout_s) {
   for (int n = 0; n < 1000 && (items[0].revents & ZMQ_POLLIN); ++n) {
     auto routed = proto::receive_routed(socket_);
     if (routed.envelope) {
-      on_message(routed.peer, *routed.envelope);
+      on_message(routed);
     } else {
       spdlog::warn("protocol error from {}: {}", proto::printable(routed.peer), routed.error);
       send(routed.peer, Command::Error, {}, {{"error", "protocol error: " + routed.error}, {"code", "bad_request"}});
     }
     if (!(socket_.get(zmq::sockopt::events) & ZMQ_POLLIN)) break;
   }
-  const double now = clock_();
-  if (now >= next_heartbeat_) {
-    heartbeat();
-    next_heartbeat_ = now + options_.heartbeat_s;
+  // A store that is busy (an outside writer holding the lock beyond the bounded busy
+  // timeout, docs/SERVICE.md) fails this turn's timers, not the coordinator: next turn retries.
+  try {
+    const double now = clock_();
+    if (now >= next_heartbeat_) {
+      heartbeat();
+      next_heartbeat_ = now + options_.heartbeat_s;
+    }
+    std::vector<std::string> dead;
+    for (const auto& [session, w] : workers_)
+      if (w.expiry < now) dead.push_back(session);
+    for (const auto& session : dead) lose_worker(session, "worker went silent");
+    dispatch();
+  } catch (const StoreError& e) {
+    spdlog::error("store: {} (retried next turn)", e.what());
   }
-  std::vector<std::string> dead;
-  for (const auto& [peer, w] : workers_)
-    if (w.expiry < now) dead.push_back(peer);
-  for (const auto& peer : dead) lose_worker(peer, "worker went silent");
-  dispatch();
 }
 
 void Broker::send(const std::string& peer, Command command, const std::string& job, json body) {
   proto::send_to(socket_, peer, {command, job, std::move(body)});
 }
 
-void Broker::on_message(const std::string& peer, const proto::Envelope& e) {
+std::string Broker::refusal(const proto::Routed& routed) const {
+  if (!options_.curve) return {};  // loopback without keys: every local peer is trusted
+  const std::string& id = routed.user_id;
+  const std::string role = id.substr(0, id.find(' '));
+  const Command c = routed.envelope->command;
+  const bool client_command = c == Command::Request;
+  const bool worker_command = c == Command::Ready || c == Command::Heartbeat || c == Command::Progress ||
+                              c == Command::Result || c == Command::Failed || c == Command::Disconnect;
+  if (role == proto::kRoleAny) return {};
+  if (client_command && role != proto::kRoleClient) return "a " + (role.empty() ? std::string("keyless") : role) + " key cannot send requests";
+  if (worker_command && role != proto::kRoleWorker) return "a " + (role.empty() ? std::string("keyless") : role) + " key cannot act as a worker";
+  return {};
+}
+
+void Broker::on_message(const proto::Routed& routed) {
+  const std::string& peer = routed.peer;
+  const proto::Envelope& e = *routed.envelope;
+  if (const std::string why = refusal(routed); !why.empty()) {
+    // Refused and logged; nothing changes (issue 10, "Roles and leases").
+    spdlog::warn("refused {} from {} (key {}): {}", proto::command_name(e.command), proto::printable(peer),
+                 proto::printable(routed.user_id.substr(routed.user_id.find(' ') + 1)), why);
+    if (e.command == Command::Request) send(peer, Command::Error, e.job, {{"error", why}, {"code", "forbidden"}});
+    return;
+  }
   try {
     if (e.command == Command::Request) {
       on_client(peer, e);
@@ -72,12 +101,23 @@ void Broker::on_message(const std::string& peer, const proto::Envelope& e) {
   }
 }
 
-Broker::Worker& Broker::touch(const std::string& peer, const json& body) {
-  auto [it, fresh] = workers_.try_emplace(peer);
+namespace {
+// The session a worker message comes from (docs/SERVICE.md, Protocol).
+std::string session_of(const std::string& peer, const json& body) {
+  if (body.contains("session") && body["session"].is_string() && !body["session"].get<std::string>().empty())
+    return "s:" + body["session"].get<std::string>();
+  return "peer:" + peer;
+}
+}  // namespace
+
+Broker::Worker& Broker::touch(const std::string& session, const std::string& peer, const json& body) {
+  auto [it, fresh] = workers_.try_emplace(session);
   Worker& w = it->second;
+  w.session = session;
+  w.peer = peer;  // answer where it last spoke from
   w.expiry = clock_() + options_.heartbeat_s * options_.liveness;
   if (fresh || body.contains("name")) {
-    w.name = body.value("name", peer);
+    w.name = body.value("name", proto::printable(peer));
     w.host = body.value("host", std::string());
     w.threads = body.value("threads", 0);
   }
@@ -95,43 +135,70 @@ void Broker::release(Worker& w) {
   w.replica.reset();
   w.job = 0;
   w.strain = w.strain_max = 0;
+  w.confirmed = false;
 }
 
 void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
   const json& b = e.body;
+  const std::string session = session_of(peer, b);
   if (e.command == Command::Disconnect) {
-    lose_worker(peer, "worker disconnected");
+    lose_worker(session, "worker disconnected", /*graceful=*/true);
     return;
   }
-  const bool fresh = !workers_.count(peer);
-  Worker& w = touch(peer, b);
+  const bool fresh = !workers_.count(session);
+  Worker& w = touch(session, peer, b);
   const double now = clock_();
+  const double expiry_period = options_.heartbeat_s * options_.liveness;
   switch (e.command) {
     case Command::Ready:
+      if (fresh && b.contains("session")) {
+        // A new session under a known name: that process restarted and its old session is
+        // gone (its replica goes back by Store::lose's rule), without waiting for silence.
+        std::vector<std::string> old;
+        for (const auto& [s, other] : workers_)
+          if (s != session && other.name == w.name) old.push_back(s);
+        for (const auto& s : old) lose_worker(s, "worker " + w.name + " restarted");
+      }
       if (w.replica) {
-        // It has forgotten its replica (restarted): that attempt is lost.
-        const auto state = store_.lose(*w.replica, "worker " + w.name + " restarted", options_.max_attempts, now);
-        spdlog::warn("worker {} restarted during replica {}: {}", w.name, *w.replica, state);
+        // The same session cannot have restarted: a READY sent before its WORK arrived is
+        // stale; one long after means the WORK never reached it. Either way no attempt is
+        // burnt (the lease was never confirmed, or it is counted by Store::lose's rule).
+        if (now - w.dispatched_at < expiry_period && !w.confirmed) break;
+        const auto state = store_.lose(*w.replica, "worker " + w.name + " idle without its replica", options_.max_attempts, now);
+        spdlog::warn("worker {} is idle but held replica {}: {}", w.name, *w.replica, state);
         release(w);
       }
-      if (std::find(idle_.begin(), idle_.end(), peer) == idle_.end()) idle_.push_back(peer);
+      if (std::find(idle_.begin(), idle_.end(), session) == idle_.end()) idle_.push_back(session);
       store_.worker_seen(w.name, w.host, w.threads, "idle", now);
       break;
     case Command::Heartbeat:
-    case Command::Progress:
-      if (fresh && (!b.contains("replica") || b["replica"].is_null())) {
-        idle_.push_back(peer);  // an idle worker that knew the previous coordinator
+    case Command::Progress: {
+      const bool names_none = !b.contains("replica") || b["replica"].is_null();
+      if (fresh && names_none) {
+        idle_.push_back(session);  // an idle worker that knew the previous coordinator
         store_.worker_seen(w.name, w.host, w.threads, "idle", now);
+      }
+      if (names_none && w.replica && b.contains("session") && now - w.dispatched_at > 2 * options_.heartbeat_s) {
+        // A real worker (it sends its session) says it computes nothing: its WORK was lost.
+        const auto state = store_.lose(*w.replica, "WORK never reached " + w.name, options_.max_attempts, now);
+        spdlog::warn("replica {}: WORK never reached {}: {}", *w.replica, w.name, state);
+        release(w);
+        if (std::find(idle_.begin(), idle_.end(), session) == idle_.end()) idle_.push_back(session);
       }
       if (b.contains("replica") && b["replica"].is_number_integer()) {
         const long long r = b["replica"].get<long long>();
-        if (!w.replica && store_.adopt(r, w.name, now)) {
+        if (!w.replica && store_.adopt(r, w.name, session, now)) {
           spdlog::info("worker {} still computes replica {}: adopted", w.name, r);
-          idle_.erase(std::remove(idle_.begin(), idle_.end(), peer), idle_.end());
+          idle_.erase(std::remove(idle_.begin(), idle_.end(), session), idle_.end());
         }
-        if (!w.replica && store_.replica_state(r) == "running") {
+        if (!w.replica && store_.replica_state(r) == "running" && store_.lease_session(r) == session) {
           w.replica = r;
           w.job = e.job.empty() ? 0 : std::stoll(e.job);
+          w.dispatched_at = now;
+        }
+        if (w.replica == r && !w.confirmed) {
+          store_.confirm(r, session);
+          w.confirmed = true;
         }
         if (e.command == Command::Progress && w.replica == r) {
           w.strain = b.value("strain", 0.0);
@@ -139,29 +206,31 @@ void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
         }
       }
       break;
-    case Command::Result: {
-      const long long r = b.at("replica").get<long long>();
-      const json& result = b.at("result");
-      if (const auto invalid = io::check_result(result); !invalid.empty()) {
-        store_.store_failure(r, std::nullopt, "invalid result from worker " + w.name + ": " + invalid, now);
-      } else {
-        const auto outcome = store_.store_result(r, result, b.value("curve_csv", std::string()), w.name, now);
-        if (outcome == Outcome::Duplicate) spdlog::info("replica {}: duplicate result from {} ignored", r, w.name);
-        if (outcome == Outcome::Ignored) spdlog::info("replica {}: result from {} ignored (not active)", r, w.name);
-      }
-      send(peer, Command::Reply, e.job, {{"ack", r}});
-      if (w.replica == r) release(w);
-      break;
     }
+    case Command::Result:
     case Command::Failed: {
       const long long r = b.at("replica").get<long long>();
-      if (b.value("kind", std::string()) != "cancelled") {
+      Outcome outcome = Outcome::Stored;
+      if (e.command == Command::Result) {
+        const json& result = b.at("result");
+        if (const auto invalid = io::check_result(result); !invalid.empty())
+          outcome = store_.store_failure(r, std::nullopt, "invalid result from worker " + w.name + ": " + invalid, session, now);
+        else
+          outcome = store_.store_result(r, result, b.value("curve_csv", std::string()), w.name, session, now);
+      } else if (b.value("kind", std::string()) != "cancelled") {
         const std::optional<long long> seed =
-            b.contains("seed") ? std::optional<long long>(b["seed"].get<long long>()) : std::nullopt;
-        store_.store_failure(r, seed, b.value("error", std::string("unknown error")), now);
-        spdlog::warn("replica {} failed on {}: {}", r, w.name, b.value("error", std::string()));
+            b.contains("seed") && b["seed"].is_number_integer() ? std::optional<long long>(b["seed"].get<long long>()) : std::nullopt;
+        outcome = store_.store_failure(r, seed, b.value("error", std::string("unknown error")), session, now);
+        if (outcome == Outcome::Stored) spdlog::warn("replica {} failed on {}: {}", r, w.name, b.value("error", std::string()));
       }
-      send(peer, Command::Reply, e.job, {{"ack", r}});
+      const char* what = e.command == Command::Result ? "result" : "failure";
+      if (outcome == Outcome::Duplicate) spdlog::info("replica {}: duplicate {} from {} ignored", r, what, w.name);
+      if (outcome == Outcome::Ignored) spdlog::info("replica {}: {} from {} ignored (not active)", r, what, w.name);
+      if (outcome == Outcome::Refused)
+        spdlog::warn("replica {}: {} from {} ({}) refused: that session does not hold the replica's lease", r, what,
+                     w.name, proto::printable(peer));
+      // Acknowledged either way, so that a worker that lost its lease drops it.
+      send(peer, Command::Reply, e.job, {{"ack", r}, {"stored", outcome == Outcome::Stored}});
       if (w.replica == r) release(w);
       break;
     }
@@ -170,42 +239,44 @@ void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
   }
 }
 
-void Broker::lose_worker(const std::string& peer, const std::string& reason) {
-  auto it = workers_.find(peer);
+void Broker::lose_worker(const std::string& session, const std::string& reason, bool graceful) {
+  auto it = workers_.find(session);
   if (it == workers_.end()) return;
   Worker& w = it->second;
   const double now = clock_();
   if (w.replica) {
-    const auto state = store_.lose(*w.replica, reason + " (" + w.name + ")", options_.max_attempts, now);
+    const auto state = store_.lose(*w.replica, reason + " (" + w.name + ")", options_.max_attempts, now, graceful);
     spdlog::warn("{}: {} lost replica {} -> {}", reason, w.name, *w.replica, state);
   } else {
     spdlog::info("{}: {}", reason, w.name);
   }
   store_.worker_seen(w.name, w.host, w.threads, reason == "worker disconnected" ? "gone" : "lost", now);
-  idle_.erase(std::remove(idle_.begin(), idle_.end(), peer), idle_.end());
+  idle_.erase(std::remove(idle_.begin(), idle_.end(), session), idle_.end());
   workers_.erase(it);
 }
 
 void Broker::heartbeat() {
-  for (const auto& [peer, w] : workers_) send(peer, Command::Heartbeat);
+  for (const auto& [session, w] : workers_) send(w.peer, Command::Heartbeat);
 }
 
 void Broker::dispatch() {
   while (!idle_.empty()) {
     auto next = store_.next_queued(last_job_);
     if (!next) return;
-    const std::string peer = idle_.front();
+    const std::string session = idle_.front();
     idle_.pop_front();
-    auto it = workers_.find(peer);
+    auto it = workers_.find(session);
     if (it == workers_.end()) continue;
     Worker& w = it->second;
     const double now = clock_();
-    store_.mark_running(next->replica, w.name, now, now + options_.heartbeat_s * options_.liveness);
+    store_.mark_running(next->replica, w.name, session, now, now + options_.heartbeat_s * options_.liveness);
     w.replica = next->replica;
     w.job = next->job;
     w.lease_written = now;
+    w.dispatched_at = now;
+    w.confirmed = false;
     last_job_ = next->job;
-    send(peer, Command::Work, std::to_string(next->job),
+    send(w.peer, Command::Work, std::to_string(next->job),
          {{"replica", next->replica}, {"index", next->index}, {"job_seed", next->spec.at("seed")},
           {"attempt", next->attempt}, {"spec", next->spec}});
     spdlog::debug("replica {} (job {} #{}) -> {}", next->replica, next->job, next->index, w.name);

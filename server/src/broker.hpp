@@ -46,7 +46,11 @@ class Broker {
   void turn(double timeout_s);
 
  private:
+  // A worker is one session (a random id each worker process sends in every message;
+  // "peer:ROUTING_ID" for a peer that sends none), reached at the routing id of its latest
+  // message: a reconnect or a stale message under another routing id is the same worker.
   struct Worker {
+    std::string session, peer;
     std::string name, host;
     int threads = 0;
     double expiry = 0;
@@ -54,18 +58,22 @@ class Broker {
     long long job = 0;
     double strain = 0, strain_max = 0;
     double lease_written = 0;  // when its replica's lease was last renewed in the store
+    double dispatched_at = 0;  // when its replica was sent
+    bool confirmed = false;    // it named its replica in a HEARTBEAT or PROGRESS
   };
 
-  void on_message(const std::string& peer, const proto::Envelope& envelope);
+  void on_message(const proto::Routed& routed);
+  // Roles under CURVE (docs/SERVICE.md, Security): "" if the peer may send this command.
+  std::string refusal(const proto::Routed& routed) const;
   void on_worker(const std::string& peer, const proto::Envelope& envelope);
   void on_client(const std::string& peer, const proto::Envelope& envelope);
   nlohmann::json handle_request(const nlohmann::json& body);  // requests.cpp
   nlohmann::json job_status(long long job);
   nlohmann::json weibull(long long job);  // requests.cpp
   nlohmann::json worker_list();
-  Worker& touch(const std::string& peer, const nlohmann::json& body);
+  Worker& touch(const std::string& session, const std::string& peer, const nlohmann::json& body);
   void release(Worker& worker);
-  void lose_worker(const std::string& peer, const std::string& reason);
+  void lose_worker(const std::string& session, const std::string& reason, bool graceful = false);
   void dispatch();
   void heartbeat();
   void send(const std::string& peer, proto::Command command, const std::string& job = {},
@@ -75,8 +83,8 @@ class Broker {
   Store& store_;
   BrokerOptions options_;
   Clock clock_;
-  std::unordered_map<std::string, Worker> workers_;  // by routing id
-  std::deque<std::string> idle_;
+  std::unordered_map<std::string, Worker> workers_;  // by session
+  std::deque<std::string> idle_;                     // sessions
   std::map<int, analysis::WeibullReference> weibull_references_;  // by sample size
   long long last_job_ = 0;  // round robin position over jobs
   double next_heartbeat_ = 0;

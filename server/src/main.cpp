@@ -10,7 +10,7 @@ int main(int argc, char** argv) {
   CLI::App app{"powdemd: the powdem coordinator (job queue, dispatch to workers, SQLite store)"};
   server::BrokerOptions options;
   daemon::CommonOptions common;
-  std::string db = "powdem.db", key_file, authorized_file;
+  std::string db = "powdem.db", key_file, authorized_file, clients_file, workers_file;
   app.add_option("--bind", options.bind, "ZeroMQ endpoint for clients and workers")->capture_default_str();
   app.add_option("--db", db, "SQLite database file (created if absent)")->capture_default_str();
   daemon::add_common_options(app, common, "heartbeat interval, ms");
@@ -20,13 +20,19 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::Range(1, 1000));
   app.add_option("--curve-key", key_file, "server CURVE key pair (from `powdem keygen`): turns CURVE on")
       ->check(CLI::ExistingFile);
-  app.add_option("--authorized", authorized_file, "authorised client/worker public keys (file or folder of .pub)")
+  app.add_option("--clients", clients_file, "public keys of clients: submit, query, cancel (file or folder of .pub)")
+      ->check(CLI::ExistingPath);
+  app.add_option("--workers", workers_file, "public keys of workers: take and return replicas (file or folder of .pub)")
+      ->check(CLI::ExistingPath);
+  app.add_option("--authorized", authorized_file,
+                 "public keys trusted in both roles, client and worker (e.g. one key for a private pool)")
       ->check(CLI::ExistingPath);
   if (const auto exit = daemon::parse(app, argc, argv, common)) return *exit;
   options.heartbeat_s = common.heartbeat_s();
   const bool public_address = !proto::is_loopback_endpoint(options.bind);
-  if (const auto error = daemon::check_curve_files(key_file, "--curve-key SERVER.key", authorized_file,
-                                                   "--authorized KEYS", public_address);
+  const std::string any_keys = !clients_file.empty() ? clients_file : !workers_file.empty() ? workers_file : authorized_file;
+  if (const auto error = daemon::check_curve_files(key_file, "--curve-key SERVER.key", any_keys,
+                                                   "--clients KEYS, --workers KEYS or --authorized KEYS", public_address);
       !error.empty()) {
     spdlog::error("refusing to bind {}: {}{}", options.bind, public_address ? "a non-loopback address needs CURVE keys; " : "", error);
     return daemon::kExitUsage;
@@ -36,9 +42,14 @@ int main(int argc, char** argv) {
     zmq::context_t context;
     std::unique_ptr<proto::ZapHandler> zap;
     if ((options.curve = daemon::load_keypair(key_file))) {
-      auto keys = proto::read_authorized_keys(authorized_file);
-      spdlog::info("CURVE on: {} authorised keys", keys.size());
-      zap = std::make_unique<proto::ZapHandler>(context, std::move(keys));
+      proto::KeyRoles roles;
+      for (const auto& [file, role] : {std::pair{clients_file, proto::kRoleClient}, std::pair{workers_file, proto::kRoleWorker},
+                                       std::pair{authorized_file, proto::kRoleAny}})
+        if (!file.empty()) proto::add_keys(roles, proto::read_authorized_keys(file), role);
+      long n_client = 0, n_worker = 0, n_any = 0;
+      for (const auto& [key, role] : roles) (role == proto::kRoleClient ? n_client : role == proto::kRoleWorker ? n_worker : n_any)++;
+      spdlog::info("CURVE on: {} client keys, {} worker keys, {} keys in both roles", n_client, n_worker, n_any);
+      zap = std::make_unique<proto::ZapHandler>(context, std::move(roles));
     }
     server::Store store(db);
     if (const int n = store.requeue_running(server::wall_clock()); n > 0)

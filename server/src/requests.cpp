@@ -120,7 +120,7 @@ json Broker::handle_request(const json& body) {
       const auto running = store_.cancel(job, now);
       for (auto& [peer, w] : workers_)
         if (w.replica && std::find(running.begin(), running.end(), *w.replica) != running.end())
-          send(peer, Command::Cancel, std::to_string(job), {{"replica", *w.replica}});
+          send(w.peer, Command::Cancel, std::to_string(job), {{"replica", *w.replica}});
       spdlog::info("job {} cancelled ({} running replicas stopped)", job, running.size());
       return {{"job", job}, {"state", store_.job(job)["state"]}, {"stopped", running.size()}};
     }

@@ -72,7 +72,10 @@ Database::Database(const std::string& path) {
     sqlite3_close(db_);
     throw StoreError(path + ": cannot open database: " + message);
   }
-  sqlite3_busy_timeout(db_, 5000);
+  // Bounded: an outside writer holding the lock makes one store call fail after this (the
+  // loop logs it and goes on heartbeating), instead of freezing the loop for seconds so that
+  // every worker reconnects (docs/SERVICE.md, Reliability). Readers open the file read-only.
+  sqlite3_busy_timeout(db_, 500);
 }
 Database::~Database() { sqlite3_close(db_); }
 

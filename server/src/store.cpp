@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <map>
 #include "schema.sql.hpp"
+#include "schema_service.sql.hpp"
 
 namespace powdem::server {
 
@@ -30,6 +31,7 @@ Store::Store(const std::string& path) : db_(path) {
     throw StoreError(path + ": not a powdem database (no meta table); it is left untouched");
   }
   db_.exec(kSchemaSql);
+  db_.exec(kServiceSchemaSql);
   t.commit();
 }
 
@@ -89,8 +91,11 @@ std::optional<Assignment> Store::next_queued(long long after_job) {
   return pick(kAfter, 0);
 }
 
-void Store::mark_running(long long replica, const std::string& worker, double now, double lease_expires) {
+void Store::mark_running(long long replica, const std::string& worker, const std::string& session, double now,
+                         double lease_expires) {
   Transaction t(db_);
+  db_.prepare("INSERT OR REPLACE INTO leases(replica_id, session, confirmed) VALUES (?1, ?2, 0)")
+      .bind(1, replica).bind(2, session).run();
   db_.prepare(
          "UPDATE replicas SET state='running', attempts=attempts+1, worker=?2, started_at=?3, lease_expires=?4 "
          "WHERE id=?1")
@@ -109,21 +114,38 @@ void Store::renew_lease(long long replica, double expires) {
   t.commit();
 }
 
-bool Store::adopt(long long replica, const std::string& worker, double now) {
+void Store::confirm(long long replica, const std::string& session) {
   Transaction t(db_);
-  db_.prepare("UPDATE replicas SET state='running', worker=?2 WHERE id=?1 AND state='queued'")
-      .bind(1, replica).bind(2, worker).run();
+  db_.prepare("UPDATE leases SET confirmed=1 WHERE replica_id=?1 AND session=?2 AND confirmed=0")
+      .bind(1, replica).bind(2, session).run();
+  t.commit();
+}
+
+std::string Store::lease_session(long long replica) {
+  auto s = db_.prepare("SELECT session FROM leases WHERE replica_id=?1");
+  s.bind(1, replica);
+  return s.step() ? s.text(0) : std::string();
+}
+
+bool Store::adopt(long long replica, const std::string& worker, const std::string& session, double now) {
+  (void)now;
+  Transaction t(db_);
+  db_.prepare("UPDATE replicas SET state='running', worker=?2 WHERE id=?1 AND state='queued' "
+              "AND EXISTS (SELECT 1 FROM leases WHERE replica_id=?1 AND session=?3)")
+      .bind(1, replica).bind(2, worker).bind(3, session).run();
   const bool adopted = db_.changes() == 1;
   t.commit();
   return adopted;
 }
 
 Outcome Store::store_result(long long replica, const json& result, const std::string& curve_csv,
-                            const std::string& worker, double now) {
+                            const std::string& worker, const std::string& session, double now) {
   Transaction t(db_);
   const std::string state = replica_state(replica);
   if (state == "done") return Outcome::Duplicate;
   if (state != "queued" && state != "running") return Outcome::Ignored;
+  if (lease_session(replica) != session || session.empty()) return Outcome::Refused;
+  db_.prepare("DELETE FROM leases WHERE replica_id=?1").bind(1, replica).run();
   // Only the common core goes into columns; the test's block stays in the result JSON,
   // where its view (<test>_replicas) finds it.
   const auto wall = result.contains("wall_seconds") && result["wall_seconds"].is_number()
@@ -146,10 +168,13 @@ Outcome Store::store_result(long long replica, const json& result, const std::st
   return Outcome::Stored;
 }
 
-Outcome Store::store_failure(long long replica, std::optional<long long> seed, const std::string& error, double now) {
+Outcome Store::store_failure(long long replica, std::optional<long long> seed, const std::string& error,
+                             const std::string& session, double now) {
   Transaction t(db_);
   const std::string state = replica_state(replica);
   if (state != "queued" && state != "running") return Outcome::Ignored;
+  if (lease_session(replica) != session || session.empty()) return Outcome::Refused;
+  db_.prepare("DELETE FROM leases WHERE replica_id=?1").bind(1, replica).run();
   db_.prepare("UPDATE replicas SET state='failed', finished_at=?2, error=?3, seed=COALESCE(?4, seed), "
               "lease_expires=NULL WHERE id=?1")
       .bind(1, replica).bind(2, now).bind(3, error).bind(4, seed).run();
@@ -158,16 +183,28 @@ Outcome Store::store_failure(long long replica, std::optional<long long> seed, c
   return Outcome::Stored;
 }
 
-std::string Store::lose(long long replica, const std::string& reason, int max_attempts, double now) {
+std::string Store::lose(long long replica, const std::string& reason, int max_attempts, double now, bool graceful) {
   Transaction t(db_);
-  auto s = db_.prepare("SELECT state, attempts, worker FROM replicas WHERE id=?1");
+  auto s = db_.prepare(
+      "SELECT r.state, r.attempts, r.worker, COALESCE(l.confirmed, 0) FROM replicas r "
+      "LEFT JOIN leases l ON l.replica_id = r.id WHERE r.id=?1");
   s.bind(1, replica);
-  if (!s.step() || s.text(0) != "running") return s.text(0);
+  if (!s.step()) return {};
+  if (s.text(0) != "running") return s.text(0);
   const long long attempts = s.integer(1);
   const std::string worker = s.text(2);
+  const bool counted = !graceful && s.integer(3) != 0;
+  db_.prepare("DELETE FROM leases WHERE replica_id=?1").bind(1, replica).run();
   db_.prepare("UPDATE workers SET replicas_lost=replicas_lost+1 WHERE name=?1").bind(1, worker).run();
   std::string state;
-  if (attempts >= max_attempts) {
+  if (!counted) {
+    // Not the replica's doing: the dispatch is taken back (docs/SERVICE.md, Reliability).
+    db_.prepare("UPDATE replicas SET state='queued', worker=NULL, lease_expires=NULL, error=?2, "
+                "attempts=MAX(attempts-1, 0) WHERE id=?1")
+        .bind(1, replica).bind(2, reason + (graceful ? " (returned: not counted)" : " (never confirmed: not counted)"))
+        .run();
+    state = "queued";
+  } else if (attempts >= max_attempts) {
     db_.prepare("UPDATE replicas SET state='failed', finished_at=?2, error=?3, lease_expires=NULL WHERE id=?1")
         .bind(1, replica).bind(2, now)
         .bind(3, reason + " (attempt " + std::to_string(attempts) + " of " + std::to_string(max_attempts) +
@@ -190,6 +227,9 @@ std::vector<long long> Store::cancel(long long job, double now) {
   auto s = db_.prepare("SELECT id FROM replicas WHERE job_id=?1 AND state='running'");
   s.bind(1, job);
   while (s.step()) running.push_back(s.integer(0));
+  db_.prepare("DELETE FROM leases WHERE replica_id IN (SELECT id FROM replicas WHERE job_id=?1 AND state IN "
+              "('queued','running'))")
+      .bind(1, job).run();
   db_.prepare("UPDATE replicas SET state='cancelled', finished_at=?2, lease_expires=NULL "
               "WHERE job_id=?1 AND state IN ('queued','running')")
       .bind(1, job).bind(2, now).run();

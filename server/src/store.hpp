@@ -17,7 +17,8 @@ struct Assignment {
   nlohmann::json spec;          // the job's normalised spec
 };
 
-enum class Outcome { Stored, Duplicate, Ignored };
+// Refused: the sender does not hold the replica's lease (docs/SERVICE.md, Reliability).
+enum class Outcome { Stored, Duplicate, Ignored, Refused };
 
 class Store {
  public:
@@ -29,18 +30,31 @@ class Store {
   long long submit(const nlohmann::json& normalised_spec, double now);
   // Next queued replica, round robin over jobs: the first job after `after_job` that has one.
   std::optional<Assignment> next_queued(long long after_job);
-  void mark_running(long long replica, const std::string& worker, double now, double lease_expires);
+  // Dispatched to `worker`, session `session` (its lease, unconfirmed until the worker names
+  // the replica in a HEARTBEAT or PROGRESS: confirm).
+  void mark_running(long long replica, const std::string& worker, const std::string& session, double now,
+                    double lease_expires);
+  void confirm(long long replica, const std::string& session);
+  // The session holding the replica's lease, "" if none.
+  std::string lease_session(long long replica);
   // The holder is alive: its lease runs until `expires`.
   void renew_lease(long long replica, double expires);
-  // A worker that comes back (coordinator restart) says it still computes `replica`.
-  bool adopt(long long replica, const std::string& worker, double now);
+  // A worker that comes back (coordinator restart) says it still computes `replica`: taken
+  // only from the session whose lease it was.
+  bool adopt(long long replica, const std::string& worker, const std::string& session, double now);
 
-  // Stores a result once: a second copy, or one for a cancelled replica, changes nothing.
+  // Stores a result once, and only from the session holding the replica's lease (Refused
+  // otherwise): a second copy, or one for a cancelled replica, changes nothing.
   Outcome store_result(long long replica, const nlohmann::json& result, const std::string& curve_csv,
-                       const std::string& worker, double now);
-  Outcome store_failure(long long replica, std::optional<long long> seed, const std::string& error, double now);
-  // The worker went silent: requeue, or fail once attempts reach max_attempts. New state.
-  std::string lose(long long replica, const std::string& reason, int max_attempts, double now);
+                       const std::string& worker, const std::string& session, double now);
+  Outcome store_failure(long long replica, std::optional<long long> seed, const std::string& error,
+                        const std::string& session, double now);
+  // The holder went away: requeue, or fail for good. A loss counts as an attempt only when the
+  // holder had confirmed the replica and then went silent or restarted (`graceful` false):
+  // after max_attempts such losses the replica fails. A holder that never confirmed it (a
+  // phantom, a peer that took WORK and vanished, a WORK lost in a reconnect) or that returned
+  // it (DISCONNECT) costs nothing: attempts is set back. Returns the new state.
+  std::string lose(long long replica, const std::string& reason, int max_attempts, double now, bool graceful = false);
   // Cancels a job; returns the replicas that were running (their workers must be told).
   std::vector<long long> cancel(long long job, double now);
 

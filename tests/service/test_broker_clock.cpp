@@ -46,6 +46,9 @@ TEST(BrokerClock, LivenessAndRequeueFollowTheInjectedClock) {
   w.ready();
   auto work = w.expect(Command::Work, 5);
   ASSERT_TRUE(work);
+  // It confirms the replica, so that its loss counts (docs/SERVICE.md, Reliability).
+  w.send(Command::Heartbeat, work->job, {{"replica", work->body["replica"]}});
+  ASSERT_TRUE(eventually([&] { return query_int(b.db(), "SELECT confirmed FROM leases") == 1; }, 5));
   // Real time passes, fake time does not: the lease holds.
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   EXPECT_EQ(query_text(b.db(), "SELECT state FROM replicas"), "running");
@@ -64,6 +67,8 @@ TEST(BrokerClock, LivenessAndRequeueFollowTheInjectedClock) {
   ASSERT_TRUE(again);
   EXPECT_EQ(again->body["attempt"], 2);
   EXPECT_EQ(again->body["replica"], work->body["replica"]);
+  w2.send(Command::Heartbeat, again->job, {{"replica", again->body["replica"]}});
+  ASSERT_TRUE(eventually([&] { return query_int(b.db(), "SELECT confirmed FROM leases") == 1; }, 5));
   b.now = b.now + 31;
   std::this_thread::sleep_for(std::chrono::milliseconds(100));
   EXPECT_EQ(query_text(b.db(), "SELECT state FROM replicas"), "failed");

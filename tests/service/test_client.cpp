@@ -209,6 +209,60 @@ TEST(Security, WorkerWithWrongKeyIsNeverGivenWork) {
   EXPECT_NE(read_file(co.log).find("zap: rejected"), std::string::npos);
 }
 
+// Keys have roles (powdemd --clients / --workers; --authorized: both): a client key cannot
+// act as a worker, a worker key cannot submit; refused, logged, nothing stored.
+TEST(Security, ClientAndWorkerKeysHaveRoles) {
+  TempDir dir;
+  for (const char* k : {"server", "client", "worker", "both"}) ASSERT_EQ(run({POWDEM_PATH, "keygen", dir.file(k)}).code, 0);
+  dir.write("both.keys", read_file(dir.file("both.pub")));
+  Coordinator co(dir, {"--curve-key", dir.file("server.key"), "--clients", dir.file("client.pub"), "--workers",
+                       dir.file("worker.pub"), "--authorized", dir.file("both.keys")});
+  const auto server_pub = proto::read_public_key(dir.file("server.pub"));
+  const auto client_key = proto::read_keypair(dir.file("client.key")), worker_key = proto::read_keypair(dir.file("worker.key"));
+  const auto both_key = proto::read_keypair(dir.file("both.key"));
+  const auto spec = dir.write("spec.json", small_spec(2).dump());
+  auto as = [&](const char* key) {
+    return std::vector<std::string>{"--key", dir.file(std::string(key) + ".key"), "--server-key", dir.file("server.pub")};
+  };
+  // A worker key cannot submit.
+  std::vector<std::string> args = as("worker");
+  args.insert(args.end(), {"submit", spec});
+  Output o = client(co, args);
+  EXPECT_NE(o.code, 0);
+  EXPECT_NE(o.err.find("a worker key cannot send requests"), std::string::npos) << o.err;
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM jobs"), 0);
+  args = as("client");
+  args.insert(args.end(), {"submit", spec});
+  ASSERT_EQ(client(co, args).code, 0);
+  // A client key cannot take work, nor deliver a result.
+  ScriptedWorker impostor(co.endpoint, "impostor", &client_key, server_pub);
+  impostor.ready();
+  EXPECT_FALSE(impostor.expect(Command::Work, 1.0));
+  proto::Envelope fake;
+  fake.job = "1";
+  fake.body = {{"index", 0}, {"replica", 1}};
+  impostor.result(fake, 1.0);
+  impostor.send(Command::Failed, "1", {{"replica", 2}, {"kind", "run"}, {"error", "forged"}});
+  ScriptedWorker worker(co.endpoint, "worker", &worker_key, server_pub);
+  worker.ready();
+  auto work = worker.expect(Command::Work, 5);
+  ASSERT_TRUE(work);
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM replicas WHERE state IN ('done','failed')"), 0);
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM workers WHERE name='impostor'"), 0);
+  const std::string log = read_file(co.log);
+  EXPECT_NE(log.find("refused READY from impostor"), std::string::npos) << log;
+  EXPECT_NE(log.find("refused RESULT from impostor"), std::string::npos) << log;
+  EXPECT_NE(log.find("a client key cannot act as a worker"), std::string::npos) << log;
+  // A key in --authorized may do both.
+  RawClient both(co.endpoint, &both_key, server_pub);
+  auto reply = both.request({{"op", "jobs"}});
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->command, Command::Reply);
+  ScriptedWorker second(co.endpoint, "both", &both_key, server_pub);
+  second.ready();
+  EXPECT_TRUE(second.expect(Command::Work, 5));
+}
+
 // Issue 10, "smaller things": keygen never overwrites a key pair silently; the secret file is
 // created 0600.
 TEST(Security, KeygenRefusesToOverwriteWithoutForce) {

@@ -138,7 +138,10 @@ TEST(Protocol, SilentWorkerIsRequeuedThenFailsAfterMaxAttempts) {
     auto work = w.expect(Command::Work, 5);
     ASSERT_TRUE(work);
     EXPECT_EQ(work->body["attempt"], attempt);
-    // Goes silent: no heartbeats, then the socket closes.
+    // Confirms the replica (a crash while computing it counts as an attempt), then goes
+    // silent: no heartbeats, then the socket closes.
+    w.send(Command::Heartbeat, work->job, {{"replica", work->body["replica"]}});
+    ASSERT_TRUE(eventually([&] { return query_int(co.db, "SELECT confirmed FROM leases") == 1; }, 5));
   }
   // Declared dead after 3 silent beats of 100 ms: wait for the outcome, not for a guess.
   ASSERT_TRUE(eventually([&] { return query_text(co.db, "SELECT state FROM replicas") == "failed"; }, 10))
@@ -148,6 +151,71 @@ TEST(Protocol, SilentWorkerIsRequeuedThenFailsAfterMaxAttempts) {
   EXPECT_NE(error.find("worker went silent"), std::string::npos) << error;
   EXPECT_NE(error.find("no attempts left"), std::string::npos) << error;
   EXPECT_EQ(query_text(co.db, "SELECT state FROM jobs"), "failed");
+}
+
+// Issue 10: three peers that take the replica and vanish without ever confirming it do not
+// burn its attempts (docs/SERVICE.md, Reliability): it runs when a real worker comes.
+TEST(Protocol, PeersThatTakeAReplicaAndVanishBurnNoAttempts) {
+  TempDir dir;
+  Coordinator co(dir, {"--heartbeat-ms", "100", "--liveness", "3", "--max-attempts", "2"});
+  ASSERT_TRUE(wait_ready(co.endpoint, 10));
+  submit(co.endpoint, small_spec(1));
+  for (int k = 1; k <= 3; ++k) {
+    {
+      ScriptedWorker w(co.endpoint, "vanishing-" + std::to_string(k));
+      w.ready();
+      ASSERT_TRUE(w.expect(Command::Work, 5));
+    }  // gone: socket closed, never a heartbeat
+    ASSERT_TRUE(eventually([&] { return query_text(co.db, "SELECT state FROM replicas") == "queued"; }, 10))
+        << query_text(co.db, "SELECT state || ' ' || attempts FROM replicas");
+    EXPECT_EQ(query_int(co.db, "SELECT attempts FROM replicas"), 0);
+  }
+  EXPECT_NE(query_text(co.db, "SELECT error FROM replicas").find("never confirmed: not counted"), std::string::npos);
+  ScriptedWorker real(co.endpoint, "real");
+  real.ready();
+  auto work = real.expect(Command::Work, 5);
+  ASSERT_TRUE(work);
+  EXPECT_EQ(work->body["attempt"], 1);
+  real.result(*work, 2e6);
+  ASSERT_TRUE(real.expect(Command::Reply, 5));
+  EXPECT_EQ(query_text(co.db, "SELECT state FROM replicas"), "done");
+  EXPECT_EQ(query_text(co.db, "SELECT state FROM jobs"), "done");
+}
+
+// RESULT and FAILED count only from the session holding the replica's lease: another worker
+// (another routing id, or the same name in another session) is refused and logged.
+TEST(Protocol, ResultFromAWorkerWithoutTheLeaseIsRefused) {
+  TempDir dir;
+  Coordinator co(dir);
+  ASSERT_TRUE(wait_ready(co.endpoint, 10));
+  submit(co.endpoint, small_spec(2));
+  ScriptedWorker holder(co.endpoint, "holder");
+  holder.ready();
+  auto work = holder.expect(Command::Work, 5);
+  ASSERT_TRUE(work);
+  ScriptedWorker forger(co.endpoint, "forger");
+  forger.result(*work, 1.0);  // "mean strength 1 Pa"
+  ASSERT_TRUE(forger.expect(Command::Reply, 5));
+  forger.send(Command::Failed, work->job, {{"replica", work->body["replica"]}, {"kind", "run"}, {"error", "forged"}});
+  ASSERT_TRUE(forger.expect(Command::Reply, 5));
+  EXPECT_EQ(query_text(co.db, "SELECT state FROM replicas WHERE id=" + work->body["replica"].dump()), "running");
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM curves"), 0);
+  // The other, queued replica: nobody holds its lease, nobody may finish it.
+  json other = work->body;
+  other["replica"] = work->body["replica"].get<long long>() == 1 ? 2 : 1;
+  forger.send(Command::Result, work->job, {{"replica", other["replica"]}, {"result", fake_result(1, 1.0)}, {"curve_csv", ""}});
+  ASSERT_TRUE(forger.expect(Command::Reply, 5));
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM replicas WHERE state='done'"), 0);
+  // A message naming a session other than the lease's, from the holder's own routing id.
+  holder.send(Command::Result, work->job, {{"replica", work->body["replica"]}, {"session", "not-mine"},
+                                           {"result", fake_result(1, 1.0)}, {"curve_csv", ""}});
+  ASSERT_TRUE(holder.expect(Command::Reply, 5));
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM replicas WHERE state='done'"), 0);
+  EXPECT_NE(read_file(co.log).find("refused: that session does not hold the replica's lease"), std::string::npos);
+  holder.result(*work, 3e6);
+  ASSERT_TRUE(holder.expect(Command::Reply, 5));
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM replicas WHERE state='done'"), 1);
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM leases"), 0);
 }
 
 TEST(Protocol, InvalidResultAndReportedFailureAreNeverStrengths) {

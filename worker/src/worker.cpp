@@ -63,6 +63,12 @@ Finished compute(const proto::Envelope& work, int threads, std::atomic<bool>& ca
 }  // namespace
 
 Worker::Worker(WorkerOptions options) : options_(std::move(options)), host_(hostname()) {
+  {
+    std::random_device rd;
+    char buffer[33];
+    std::snprintf(buffer, sizeof buffer, "%08x%08x%08x%08x", rd(), rd(), rd(), rd());
+    session_ = buffer;
+  }
   if (options_.name.empty()) {
     std::random_device rd;
     options_.name = host_ + ":" + std::to_string(::getpid()) + ":" + std::to_string(rd() % 10000);
@@ -74,7 +80,9 @@ Worker::~Worker() {
   if (compute_.joinable()) compute_.join();
 }
 
-json Worker::hello() const { return {{"name", options_.name}, {"host", host_}, {"threads", options_.threads}}; }
+json Worker::hello() const {
+  return {{"name", options_.name}, {"host", host_}, {"threads", options_.threads}, {"session", session_}};
+}
 
 void Worker::connect() {
   socket_.emplace(context_, zmq::socket_type::dealer);
@@ -132,6 +140,7 @@ void Worker::collect(bool stopping) {
     spdlog::warn("replica {} failed: {}", f->replica, f->body.value("error", std::string()));
   }
   ++done_count_;
+  f->body["session"] = session_;
   pending_ = std::move(f);
   send(pending_->ok ? Command::Result : Command::Failed, std::to_string(pending_->job), pending_->body);
   if (!stopping) send(Command::Ready, {}, hello());
@@ -146,7 +155,7 @@ void Worker::on_message(const proto::Envelope& e, bool stopping) {
         return;
       }
       if (stopping) {
-        send(Command::Disconnect);  // the coordinator requeues it
+        send(Command::Disconnect, {}, hello());  // the coordinator requeues it
         return;
       }
       start(e);
@@ -158,7 +167,12 @@ void Worker::on_message(const proto::Envelope& e, bool stopping) {
       }
       break;
     case Command::Reply:
-      if (pending_ && e.body.value("ack", -1LL) == pending_->replica) pending_.reset();
+      if (pending_ && e.body.value("ack", -1LL) == pending_->replica) {
+        if (!e.body.value("stored", true))
+          spdlog::warn("replica {}: the coordinator did not store it (duplicate, cancelled, or the lease was lost)",
+                       pending_->replica);
+        pending_.reset();
+      }
       break;
     case Command::Error:
       spdlog::error("coordinator: {}", e.body.value("error", std::string()));
@@ -242,7 +256,7 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
       backoff = std::min(2 * backoff, options_.max_backoff_s);
     }
   }
-  send(Command::Disconnect);
+  send(Command::Disconnect, {}, hello());
   // Give the DISCONNECT a moment to leave before the socket closes (linger is 0).
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   spdlog::info("worker {} stopped after {} replicas", options_.name, done_count_);

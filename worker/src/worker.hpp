@@ -52,6 +52,9 @@ class Worker {
   zmq::context_t context_;
   std::optional<zmq::socket_t> socket_;
   std::string host_;
+  // Fresh per process: the coordinator takes RESULT/FAILED only from the session holding the
+  // replica's lease, and tells a restart (new session) from a reconnect (docs/SERVICE.md).
+  std::string session_;
   // The replica being computed.
   std::thread compute_;
   std::atomic<bool> busy_{false}, cancel_{false};

@@ -194,6 +194,12 @@ Routed receive_routed(zmq::socket_t& router) {
     return out;
   }
   out.peer = frames[0].to_string();
+  // Metadata set by the ZAP handler at the handshake; a peer cannot choose it.
+  try {
+    // (on a frame the peer sent: the routing id frame is the ROUTER's own)
+    if (const char* id = const_cast<zmq::message_t&>(frames.back()).gets("User-Id")) out.user_id = id;
+  } catch (const zmq::error_t&) {  // EINVAL: no such property (no ZAP, e.g. loopback without keys)
+  }
   try {
     out.envelope = decode(frames, 1);
   } catch (const ProtocolError& e) {

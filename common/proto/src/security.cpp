@@ -180,8 +180,25 @@ void make_curve_client(zmq::socket_t& socket, const KeyPair& own, const std::str
   socket.set(zmq::sockopt::curve_secretkey, own.secret_key);
 }
 
+void add_keys(KeyRoles& roles, const std::set<std::string>& keys, const std::string& role) {
+  for (const auto& key : keys) {
+    auto [it, fresh] = roles.emplace(key, role);
+    if (!fresh && it->second != role) it->second = kRoleAny;
+  }
+}
+
+namespace {
+KeyRoles all_roles(const std::set<std::string>& keys) {
+  KeyRoles roles;
+  add_keys(roles, keys, kRoleAny);
+  return roles;
+}
+}  // namespace
+
 ZapHandler::ZapHandler(zmq::context_t& context, std::set<std::string> authorized)
-    : authorized_(std::move(authorized)) {
+    : ZapHandler(context, all_roles(authorized)) {}
+
+ZapHandler::ZapHandler(zmq::context_t& context, KeyRoles roles) : roles_(std::move(roles)) {
   // Bind here, before any CURVE socket binds, so that no handshake can miss the handler.
   auto socket = std::make_shared<zmq::socket_t>(context, zmq::socket_type::rep);
   socket->set(zmq::sockopt::linger, 0);
@@ -215,11 +232,13 @@ void ZapHandler::serve(zmq::socket_t& socket) {
       char z85[41] = {};
       zmq_z85_encode(z85, f[6].data<std::uint8_t>(), 32);
       client_key = z85;
-      ok = authorized_.count(client_key) > 0;
+      ok = roles_.count(client_key) > 0;
     }
+    // The user id every message of this peer carries: "ROLE KEY" (the key for the logs).
+    const std::string user_id = ok ? roles_.at(client_key) + " " + client_key : std::string();
     if (ok) {
       ++accepted_;
-      spdlog::debug("zap: admitted {} from {}", client_key, printable(address));
+      spdlog::debug("zap: admitted {} from {}", user_id, printable(address));
     } else {
       ++rejected_;
       if (client_key.empty())
@@ -230,7 +249,7 @@ void ZapHandler::serve(zmq::socket_t& socket) {
     std::array<zmq::const_buffer, 6> reply = {zmq::str_buffer("1.0"), zmq::buffer(request_id),
                                               ok ? zmq::str_buffer("200") : zmq::str_buffer("400"),
                                               ok ? zmq::str_buffer("OK") : zmq::str_buffer("key not authorised"),
-                                              zmq::buffer(client_key), zmq::str_buffer("")};
+                                              zmq::buffer(user_id), zmq::str_buffer("")};
     try {
       zmq::send_multipart(socket, reply);
     } catch (const zmq::error_t& e) {

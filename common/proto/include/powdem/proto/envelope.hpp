@@ -64,6 +64,9 @@ std::optional<Envelope> receive(zmq::socket_t& socket, long timeout_ms);
 void send_to(zmq::socket_t& router, const std::string& peer, const Envelope& envelope);
 struct Routed {
   std::string peer;
+  // The ZAP user id the handshake gave this peer (ZapHandler: "ROLE KEY", ROLE one of
+  // "client", "worker", "any"); "" without CURVE.
+  std::string user_id;
   std::optional<Envelope> envelope;  // empty when the message was not a valid envelope
   std::string error;                 // why it was not
 };

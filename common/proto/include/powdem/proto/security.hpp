@@ -3,6 +3,7 @@
 // client keys. Loopback, file ipc and inproc endpoints may run without keys; any other
 // address, abstract ipc included, needs them (powdemd refuses to start otherwise).
 #include <atomic>
+#include <map>
 #include <set>
 #include <string>
 #include <thread>
@@ -26,9 +27,18 @@ void write_keypair(const std::string& base, const KeyPair& keys, bool force = fa
 KeyPair read_keypair(const std::string& path);
 // Reads the public key from a .pub or .key file.
 std::string read_public_key(const std::string& path);
-// Authorised client keys: a file with one public key per line ("public = KEY" or KEY,
-// '#' comments), or a folder whose *.pub files are read.
+// Authorised keys: a file with one public key per line ("public = KEY" or KEY, '#'
+// comments), or a folder whose *.pub files are read.
 std::set<std::string> read_authorized_keys(const std::string& path);
+
+// Roles of peers (docs/SERVICE.md, Security): a client submits, queries and cancels; a worker
+// sends READY, HEARTBEAT, PROGRESS, RESULT, FAILED. "any" may do both (powdemd --authorized).
+inline constexpr const char* kRoleClient = "client";
+inline constexpr const char* kRoleWorker = "worker";
+inline constexpr const char* kRoleAny = "any";
+// Key -> role. A key in two sets gets "any".
+using KeyRoles = std::map<std::string, std::string>;
+void add_keys(KeyRoles& roles, const std::set<std::string>& keys, const std::string& role);
 
 // Private endpoints, which may run without keys: tcp://127.x.x.x:P, tcp://localhost:P (taken
 // as 127.0.0.1, see resolve_endpoint), tcp://[::1]:P, ipc://PATH (guarded by the socket
@@ -48,10 +58,12 @@ void make_curve_server(zmq::socket_t& socket, const KeyPair& server);
 void make_curve_client(zmq::socket_t& socket, const KeyPair& own, const std::string& server_public);
 
 // ZeroMQ Authentication Protocol handler (RFC 27) on its own thread, in the context of the
-// sockets it guards. Create it before binding the CURVE server socket.
+// sockets it guards. Create it before binding the CURVE server socket. An admitted peer's
+// messages carry its role as the ZAP user id (Routed::user_id).
 class ZapHandler {
  public:
-  ZapHandler(zmq::context_t& context, std::set<std::string> authorized);
+  ZapHandler(zmq::context_t& context, std::set<std::string> authorized);  // every key: "any"
+  ZapHandler(zmq::context_t& context, KeyRoles roles);
   ~ZapHandler();
   ZapHandler(const ZapHandler&) = delete;
   ZapHandler& operator=(const ZapHandler&) = delete;
@@ -60,7 +72,7 @@ class ZapHandler {
 
  private:
   void serve(zmq::socket_t& socket);
-  std::set<std::string> authorized_;
+  KeyRoles roles_;
   std::atomic<bool> stop_{false};
   std::atomic<long> accepted_{0}, rejected_{0};
   std::thread thread_;
