@@ -11,6 +11,7 @@
 #include "client.hpp"
 #include "powdem/io/spec.hpp"
 #include "powdem/io/text_file.hpp"
+#include "powdem/io/weibull_json.hpp"
 
 namespace powdem::client {
 
@@ -63,15 +64,10 @@ int exit_for_state(const json& s) {
   return kOk;
 }
 
+// The coordinator's `weibull` answer ({job, ...io::weibull_json}) as text: the same lines as
+// `powdem weibull JOB --db FILE` (client/src/report_data.cpp), strengths in MPa.
 std::string weibull_text(const json& w) {
-  return "Weibull (n = " + std::to_string(w["n"].get<int>()) + "): sigma0 = " + num(w["sigma0"]) +
-         " Pa, m = " + num(w["m"], "%.3g") + ", r2 = " + num(w["r2"], "%.4f") +
-         "  (MLE: sigma0 = " + num(w["mle"]["sigma0"]) + " Pa, m = " + num(w["mle"]["m"], "%.3g") + ")" +
-         (w.value("not_quasi_static", 0LL) > 0
-              ? "\n  warning: " + std::to_string(w["not_quasi_static"].get<long long>()) +
-                    " of these replicas flagged themselves not quasi-static (result quasi_static.ok = false: "
-                    "mean platen force imbalance above crush.numerics.imbalance_max; lower crush.numerics.loading_rate)"
-              : std::string());
+  return "job " + std::to_string(w.value("job", 0LL)) + ": " + io::weibull_json_text(w);
 }
 
 json wait_for(Connection& c, long long job, bool draw, double timeout_s) {
@@ -95,14 +91,24 @@ json wait_for(Connection& c, long long job, bool draw, double timeout_s) {
   }
 }
 
-int cmd_submit(Connection& c, const std::string& spec_file, bool json_out) {
+json read_spec_file(const std::string& file, const std::function<void(json&)>& edit) {
   json spec;
   try {
-    spec = io::read_json_file(spec_file);
+    spec = io::read_json_file(file);  // strict (io/json_text.hpp); its errors name the file
+  } catch (const io::SpecError& e) {
+    throw ClientError(kBadSpec, e.what());
+  }
+  if (edit) edit(spec);
+  try {
     io::check_job_spec(spec);  // refuse bad input before it travels
   } catch (const io::SpecError& e) {
-    throw ClientError(kBadSpec, spec_file + ": " + e.what());
+    throw ClientError(kBadSpec, file + ": " + e.what());
   }
+  return spec;
+}
+
+int cmd_submit(Connection& c, const std::string& spec_file, bool json_out) {
+  const json spec = read_spec_file(spec_file);
   const json r = c.request("submit", {{"spec", spec}});
   if (json_out) print_json({{"job", r["job"]}});
   else std::cout << r["job"].get<long long>() << "\n";

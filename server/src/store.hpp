@@ -2,6 +2,7 @@
 // The coordinator's persistent state: jobs, replicas (with their leases and attempts),
 // curves and workers in one SQLite database (WAL). Every state change is one transaction,
 // so a crash leaves either the old or the new state, never half of one.
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -16,7 +17,8 @@ struct Assignment {
   nlohmann::json spec;          // the job's normalised spec
 };
 
-enum class Outcome { Stored, Duplicate, Ignored };
+// Refused: the sender does not hold the replica's lease (docs/SERVICE.md, Reliability).
+enum class Outcome { Stored, Duplicate, Ignored, Refused };
 
 class Store {
  public:
@@ -28,18 +30,31 @@ class Store {
   long long submit(const nlohmann::json& normalised_spec, double now);
   // Next queued replica, round robin over jobs: the first job after `after_job` that has one.
   std::optional<Assignment> next_queued(long long after_job);
-  void mark_running(long long replica, const std::string& worker, double now, double lease_expires);
+  // Dispatched to `worker`, session `session` (its lease, unconfirmed until the worker names
+  // the replica in a HEARTBEAT or PROGRESS: confirm).
+  void mark_running(long long replica, const std::string& worker, const std::string& session, double now,
+                    double lease_expires);
+  void confirm(long long replica, const std::string& session);
+  // The session holding the replica's lease, "" if none.
+  std::string lease_session(long long replica);
   // The holder is alive: its lease runs until `expires`.
   void renew_lease(long long replica, double expires);
-  // A worker that comes back (coordinator restart) says it still computes `replica`.
-  bool adopt(long long replica, const std::string& worker, double now);
+  // A worker that comes back (coordinator restart) says it still computes `replica`: taken
+  // only from the session whose lease it was.
+  bool adopt(long long replica, const std::string& worker, const std::string& session, double now);
 
-  // Stores a result once: a second copy, or one for a cancelled replica, changes nothing.
+  // Stores a result once, and only from the session holding the replica's lease (Refused
+  // otherwise): a second copy, or one for a cancelled replica, changes nothing.
   Outcome store_result(long long replica, const nlohmann::json& result, const std::string& curve_csv,
-                       const std::string& worker, double now);
-  Outcome store_failure(long long replica, std::optional<long long> seed, const std::string& error, double now);
-  // The worker went silent: requeue, or fail once attempts reach max_attempts. New state.
-  std::string lose(long long replica, const std::string& reason, int max_attempts, double now);
+                       const std::string& worker, const std::string& session, double now);
+  Outcome store_failure(long long replica, std::optional<long long> seed, const std::string& error,
+                        const std::string& session, double now);
+  // The holder went away: requeue, or fail for good. A loss counts as an attempt only when the
+  // holder had confirmed the replica and then went silent or restarted (`graceful` false):
+  // after max_attempts such losses the replica fails. A holder that never confirmed it (a
+  // phantom, a peer that took WORK and vanished, a WORK lost in a reconnect) or that returned
+  // it (DISCONNECT) costs nothing: attempts is set back. Returns the new state.
+  std::string lose(long long replica, const std::string& reason, int max_attempts, double now, bool graceful = false);
   // Cancels a job; returns the replicas that were running (their workers must be told).
   std::vector<long long> cancel(long long job, double now);
 
@@ -63,6 +78,15 @@ class Store {
   std::optional<std::vector<double>> strengths(long long job);
   // Of those, the replicas whose result says quasi_static.ok = false (result.schema.json).
   long long not_quasi_static(long long job);
+  // The sample of the job's Weibull fit and what was left out, by the rules of
+  // `powdem weibull --db` (docs/STATISTICS.md): used = done, quasi-static, with a strength;
+  // excluded: failed (a done replica without a strength counts as failed), not_quasi_static,
+  // cancelled, unfinished (queued or running). std::nullopt as strengths() does.
+  struct WeibullSample {
+    std::vector<double> strengths;  // ascending, Pa
+    std::map<std::string, long long> excluded;
+  };
+  std::optional<WeibullSample> weibull_sample(long long job);
   std::string replica_state(long long replica);
   long long queued_count();
 

@@ -63,6 +63,12 @@ Finished compute(const proto::Envelope& work, int threads, std::atomic<bool>& ca
 }  // namespace
 
 Worker::Worker(WorkerOptions options) : options_(std::move(options)), host_(hostname()) {
+  {
+    std::random_device rd;
+    char buffer[33];
+    std::snprintf(buffer, sizeof buffer, "%08x%08x%08x%08x", rd(), rd(), rd(), rd());
+    session_ = buffer;
+  }
   if (options_.name.empty()) {
     std::random_device rd;
     options_.name = host_ + ":" + std::to_string(::getpid()) + ":" + std::to_string(rd() % 10000);
@@ -74,14 +80,16 @@ Worker::~Worker() {
   if (compute_.joinable()) compute_.join();
 }
 
-json Worker::hello() const { return {{"name", options_.name}, {"host", host_}, {"threads", options_.threads}}; }
+json Worker::hello() const {
+  return {{"name", options_.name}, {"host", host_}, {"threads", options_.threads}, {"session", session_}};
+}
 
 void Worker::connect() {
   socket_.emplace(context_, zmq::socket_type::dealer);
   socket_->set(zmq::sockopt::linger, 0);
   socket_->set(zmq::sockopt::routing_id, options_.name);
   if (options_.key) proto::make_curve_client(*socket_, *options_.key, options_.server_key);
-  socket_->connect(options_.connect);
+  proto::connect_endpoint(*socket_, options_.connect);
 }
 
 void Worker::send(Command command, const std::string& job, json body) {
@@ -132,6 +140,7 @@ void Worker::collect(bool stopping) {
     spdlog::warn("replica {} failed: {}", f->replica, f->body.value("error", std::string()));
   }
   ++done_count_;
+  f->body["session"] = session_;
   pending_ = std::move(f);
   send(pending_->ok ? Command::Result : Command::Failed, std::to_string(pending_->job), pending_->body);
   if (!stopping) send(Command::Ready, {}, hello());
@@ -146,7 +155,7 @@ void Worker::on_message(const proto::Envelope& e, bool stopping) {
         return;
       }
       if (stopping) {
-        send(Command::Disconnect);  // the coordinator requeues it
+        send(Command::Disconnect, {}, hello());  // the coordinator requeues it
         return;
       }
       start(e);
@@ -158,7 +167,12 @@ void Worker::on_message(const proto::Envelope& e, bool stopping) {
       }
       break;
     case Command::Reply:
-      if (pending_ && e.body.value("ack", -1LL) == pending_->replica) pending_.reset();
+      if (pending_ && e.body.value("ack", -1LL) == pending_->replica) {
+        if (!e.body.value("stored", true))
+          spdlog::warn("replica {}: the coordinator did not store it (duplicate, cancelled, or the lease was lost)",
+                       pending_->replica);
+        pending_.reset();
+      }
       break;
     case Command::Error:
       spdlog::error("coordinator: {}", e.body.value("error", std::string()));
@@ -171,7 +185,10 @@ void Worker::on_message(const proto::Envelope& e, bool stopping) {
 int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
   connect();
   send(Command::Ready, {}, hello());
-  spdlog::info("worker {} connected to {} ({} threads)", options_.name, options_.connect, options_.threads);
+  // "connected" only once the coordinator answers: a peer refused by the handshake (CURVE
+  // key not authorised, wrong --server-key) hears nothing, and says so below.
+  spdlog::info("worker {} connecting to {} ({} threads)", options_.name, options_.connect, options_.threads);
+  bool heard = false;
   auto last_heard = Steady::now(), last_sent = Steady::now(), last_progress = Steady::now();
   double backoff = options_.heartbeat_s;
   auto next_reconnect = Steady::now();
@@ -185,10 +202,23 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
     }
     if (abort && busy_) cancel_ = true;
     if (stopping && !busy_ && (!pending_ || seconds_since(stop_since) > 10 * options_.heartbeat_s)) break;
-    if (auto e = proto::receive(*socket_, 100)) {
+    // No message stops the worker: a malformed one is logged and dropped (docs/SERVICE.md).
+    std::optional<proto::Envelope> e;
+    try {
+      e = proto::receive(*socket_, 100);
+    } catch (const proto::ProtocolError& err) {
+      spdlog::warn("dropped a malformed message: {}", err.what());
+    }
+    if (e) {
+      if (!heard) spdlog::info("worker {}: connected to {}", options_.name, options_.connect);
+      heard = true;
       last_heard = Steady::now();
       backoff = options_.heartbeat_s;
-      on_message(*e, stopping);
+      try {
+        on_message(*e, stopping);
+      } catch (const std::exception& err) {  // a field of the wrong type
+        spdlog::warn("dropped a bad {} message: {}", proto::command_name(e->command), proto::valid_utf8(err.what()));
+      }
     }
     collect(stopping);
     const json current = busy_ ? json(replica_) : json(nullptr);
@@ -209,8 +239,10 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
       // Paranoid Pirate: the coordinator is silent; reconnect, then again after an
       // exponential back-off. The loop never sleeps, so heartbeats keep going out and a
       // coordinator that comes back hears from us at once.
-      spdlog::warn("coordinator silent for {:.1f} s: reconnecting (next try in {:.1f} s)", seconds_since(last_heard),
-                   backoff);
+      spdlog::warn("coordinator silent for {:.1f} s: reconnecting (next try in {:.1f} s){}", seconds_since(last_heard),
+                   backoff, heard ? "" : options_.key ? "; never answered: is this worker's key authorised "
+                                                        "(powdemd --workers) and --server-key the coordinator's?"
+                                                      : "; never answered");
       connect();
       if (busy_) {
         json beat = hello();
@@ -224,7 +256,7 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
       backoff = std::min(2 * backoff, options_.max_backoff_s);
     }
   }
-  send(Command::Disconnect);
+  send(Command::Disconnect, {}, hello());
   // Give the DISCONNECT a moment to leave before the socket closes (linger is 0).
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
   spdlog::info("worker {} stopped after {} replicas", options_.name, done_count_);
