@@ -24,7 +24,8 @@ detail::CoreResult core_of(const scene::CrushSpec& spec, const scene::CrushResul
   c.escaped = static_cast<long long>(r.escaped);
   const auto& p = r.preparation;
   c.numerics_used = {{"time_step", r.time_step}, {"contact_time", r.contact_time},
-                     {"sample_radius", r.sample_radius}, {"sample_height", r.sample_height},
+                     {"sample_radius", r.sample_radius}, {"sample_radius_max", r.sample_radius_max},
+                     {"sample_height", r.sample_height},
                      {"prep_seconds", r.prep_seconds}, {"shrink", p.shrink},
                      {"relax_steps", p.relax_steps}, {"relaxed", p.relaxed},
                      {"relax_energy_ratio", p.relax_ratio}, {"mean_a_star", p.mean_a_star},
