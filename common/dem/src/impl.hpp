@@ -15,8 +15,9 @@ struct PairList {
   // damping coefficient 2 beta sqrt(m* k_N) (saves divisions and a square root per pair
   // and step).
   std::vector<double> R_star, inv_R_star, m_star, bridge_damping;
-  // Results of the last force pass: force on i (on j: minus it), torques on i and on j.
-  // Valid only where `touching` is set: other slots are stale.
+  // Results of the last force pass: force on i (on j: minus it), torques on i and on j
+  // (torques: boundary pairs of the thread partition only). Valid only where `touching` is
+  // set: other slots are stale.
   std::vector<Vec3> force_on_i, torque_on_i, torque_on_j;
   std::vector<std::uint8_t> touching;  // in contact (or bonded) at the last step
 
@@ -24,10 +25,19 @@ struct PairList {
   std::uint64_t key(std::size_t k) const { return (std::uint64_t(i[k]) << 32) | j[k]; }
 };
 
-// Per particle, its pairs in pair order: entries start[p] .. start[p + 1] - 1, each
-// 2k (the particle is i of pair k) or 2k + 1 (it is j).
-struct PairsOfParticle {
-  std::vector<std::uint32_t> start, entry;
+// How the force pass shares the work among threads (forces.cpp): thread t owns the
+// particles [particle_begin[t], particle_begin[t + 1]) and the pairs whose i is one of them,
+// [pair_begin[t], pair_begin[t + 1]). Boundary pairs (j beyond the owner's range) are
+// computed first into their slots; in_start/in_pair list, per particle, the boundary pairs
+// it is j of, in pair order. Rebuilt after each neighbour build or thread-count change.
+struct ThreadPartition {
+  int threads = 0;
+  bool valid = false;
+  std::vector<std::uint32_t> particle_begin;
+  std::vector<std::size_t> pair_begin;
+  std::vector<std::uint32_t> boundary;
+  std::vector<std::uint8_t> is_boundary;
+  std::vector<std::uint32_t> in_start, in_pair;
 };
 
 // One platen's contacts, per particle: Mindlin history and the last results.
@@ -58,7 +68,7 @@ struct System::Impl {
 
   PairList pairs;
   PairHistory history;
-  PairsOfParticle pairs_of;
+  ThreadPartition partition;
 
   std::vector<Vec3> x_at_build;          // positions at the last neighbour build
   std::vector<BreakEvent> breaks;
@@ -66,13 +76,13 @@ struct System::Impl {
   std::vector<std::uint32_t> escaped;    // the frozen ones, in order
 
   void build();                    // neighbour.cpp
-  void build_pairs_of();
   void pair_constants();
-  void forces();                   // forces.cpp (dispatch to the compiled kernels)
+  // forces.cpp: pair and platen forces, per-particle sums, optional second kick, guards.
+  void forces(bool kick);
   template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
-  void pair_forces();
-  void platen_forces();
-  void gather(bool kick);
+  void force_pass(bool kick);
+  void partition_threads(int threads);
+  void finish_particles(std::size_t first_bad, int leaving);  // system.cpp: escapes, guard errors
 };
 
 }  // namespace powdem::dem

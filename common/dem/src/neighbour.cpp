@@ -161,9 +161,10 @@ void System::Impl::build() {
   history = std::move(merged_history);
   const std::size_t np = pairs.size();
   pairs.force_on_i.assign(np, Vec3::Zero());
-  if (physics.rotation || physics.bonds) { pairs.torque_on_i.assign(np, Vec3::Zero()); pairs.torque_on_j.assign(np, Vec3::Zero()); }
+  pairs.torque_on_i.assign(np, Vec3::Zero());
+  pairs.torque_on_j.assign(np, Vec3::Zero());
   pairs.touching.assign(np, 0);
-  build_pairs_of();
+  partition.valid = false;
   pair_constants();
   x_at_build = particles.x;
   need_build = false;
@@ -185,21 +186,6 @@ void System::Impl::pair_constants() {
     pairs.m_star[k] = mi * mj / (mi + mj);
     if (physics.bonds)
       pairs.bridge_damping[k] = damping_coefficient(model.damping, pairs.m_star[k], bridge.k_N(pairs.R_star[k]));
-  }
-}
-
-void System::Impl::build_pairs_of() {
-  const std::size_t N = particles.size();
-  auto& start = pairs_of.start;
-  auto& entry = pairs_of.entry;
-  start.assign(N + 1, 0);
-  for (std::size_t k = 0; k < pairs.size(); ++k) { ++start[pairs.i[k] + 1]; ++start[pairs.j[k] + 1]; }
-  for (std::size_t i = 0; i < N; ++i) start[i + 1] += start[i];
-  entry.resize(start[N]);
-  std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-  for (std::size_t k = 0; k < pairs.size(); ++k) {
-    entry[fill[pairs.i[k]]++] = std::uint32_t(2 * k);
-    entry[fill[pairs.j[k]]++] = std::uint32_t(2 * k + 1);
   }
 }
 

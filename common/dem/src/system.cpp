@@ -112,8 +112,7 @@ void System::step() {
   if (s.need_build) {  // forces at the initial state; histories do not advance
     s.build();
     s.history_dt = 0.0;
-    s.forces();
-    s.gather(false);
+    s.forces(false);
   }
   s.history_dt = s.dt;
   const double dt = s.dt, half = 0.5 * dt;
@@ -135,68 +134,20 @@ void System::step() {
   ++s.step_count;
   s.time += dt;
   if (max_d2 > 0.25 * s.skin * s.skin) s.build();
-  s.forces();
-
-  s.gather(true);
+  s.forces(true);
 }
 
 namespace {
 double probe_of(const Particles& p, std::size_t i) { return p.x[i].sum() + p.v[i].sum() + p.w[i].sum(); }
 }  // namespace
 
-// Per-particle sums in pair order (deterministic), optional second kick, guards.
-void System::Impl::gather(bool kick) {
+// After the force pass: freeze the particles that left the domain slowly, or stop the run
+// on the first (lowest index) particle with a non-finite state or a fast escape.
+void System::Impl::finish_particles(std::size_t first_bad, int leaving) {
   auto& s = *this;
   Particles& p = particles;
   const std::size_t N = p.size();
-  const double half = 0.5 * dt;
-  const bool rot = physics.rotation;
-  const auto nplat = s.platens.size();
-  std::size_t first_bad = std::numeric_limits<std::size_t>::max();
-  const bool check_dom = s.guards.check_domain;
   const bool freeze = s.guards.freeze_escaped;
-  // (escape_speed_limit x wave speed)^2 = limit^2 E V / m: compared per particle.
-  const double esc2 = s.guards.escape_speed_limit * s.guards.escape_speed_limit * s.material.E * 4.0 / 3.0 * dem::pi;
-  int leaving = 0;
-#pragma omp parallel reduction(min : first_bad) reduction(+ : leaving)
-  {
-  flush_denormals();
-#pragma omp for schedule(static)
-  for (std::size_t i = 0; i < N; ++i) {
-    Vec3 F = Vec3::Zero(), T = Vec3::Zero();
-    for (std::uint32_t e = s.pairs_of.start[i]; e < s.pairs_of.start[i + 1]; ++e) {
-      const std::uint32_t code = s.pairs_of.entry[e];
-      const std::uint32_t k = code >> 1;
-      if (!s.pairs.touching[k]) continue;  // not in contact: its force slot is stale
-      if (code & 1u) {
-        F -= s.pairs.force_on_i[k];
-        if (rot) T += s.pairs.torque_on_j[k];
-      } else {
-        F += s.pairs.force_on_i[k];
-        if (rot) T += s.pairs.torque_on_i[k];
-      }
-    }
-    for (std::size_t q = 0; q < nplat; ++q) {
-      if (!s.platen_contacts[q].touching[i]) continue;
-      F += s.platen_contacts[q].force[i];
-      T += s.platen_contacts[q].torque[i];
-    }
-    p.f[i] = F;
-    if (kick) p.v[i] += half * p.inv_m[i] * F;
-    if (rot) {
-      p.t[i] = T;
-      if (kick) p.w[i] += half * p.inv_I[i] * T;
-    }
-    const double probe = p.x[i].sum() + p.v[i].sum() + p.w[i].sum();
-    if (!std::isfinite(probe)) {
-      first_bad = std::min(first_bad, i);
-    } else if (check_dom && !s.frozen[i] && !s.domain.inside(p.x[i])) {
-      const double r3 = p.r[i] * p.r[i] * p.r[i];
-      if (freeze && p.v[i].squaredNorm() * p.m[i] < esc2 * r3) ++leaving;
-      else first_bad = std::min(first_bad, i);
-    }
-  }
-  }
   if (leaving > 0 && first_bad == std::numeric_limits<std::size_t>::max()) {
     // Serial and in index order: deterministic whatever the thread count.
     for (std::size_t i = 0; i < N; ++i) {
@@ -231,8 +182,7 @@ void System::evaluate() {
   auto& s = *impl_;
   if (s.need_build) s.build();
   s.history_dt = s.dt;
-  s.forces();
-  s.gather(false);
+  s.forces(false);
 }
 
 void System::run(long long steps) {
