@@ -4,14 +4,22 @@
 //
 //   powdem-bench --scene agglomerate|aggregate|repulsive --threads N --steps K
 //                [--sample FILE] [--export FILE] [--particles 5000] [--json]
+//                [--thread-policy adaptive|fixed] [--background-load]
 //
 // --sample crushes the particles of an "x y z r" file (metres) instead of cutting one from
 // the cached packing, so the very same particles can be run in another code; --export
 // writes the prepared sample in that format. "repulsive" is the same sample with adhesion
 // and friction switched off (Hertz only): the cost of the physics a scene does not enable.
+// --thread-policy fixed runs every step with exactly --threads threads (adaptive, the
+// engine's default, may use fewer when measured faster); --background-load starts a child
+// process that keeps one core busy during the timed steps (the shared-host case).
 #include <chrono>
+#include <csignal>
 #include <cstdio>
+#include <map>
 #include <string>
+#include <sys/wait.h>
+#include <unistd.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include <omp.h>
@@ -32,7 +40,8 @@ int main(int argc, char** argv) {
   std::string scene_name = "agglomerate", sample_file, export_file;
   int threads = 1, particles = 5000, packing_particles = 20000;
   long long steps = 2000;
-  bool as_json = false;
+  bool as_json = false, background_load = false;
+  std::string policy = "adaptive";
   app.add_option("--scene", scene_name, "agglomerate, aggregate or repulsive")
       ->check(CLI::IsMember({"agglomerate", "aggregate", "repulsive"}))->capture_default_str();
   app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber)->capture_default_str();
@@ -42,9 +51,13 @@ int main(int argc, char** argv) {
   app.add_option("--sample", sample_file, "x y z r file (m) to run instead")->check(CLI::ExistingFile);
   app.add_option("--export", export_file, "write the prepared sample as x y z r (m)");
   app.add_flag("--json", as_json, "print one JSON object");
+  app.add_option("--thread-policy", policy, "adaptive (engine default) or fixed")
+      ->check(CLI::IsMember({"adaptive", "fixed"}))->capture_default_str();
+  app.add_flag("--background-load", background_load, "a child process keeps one core busy while timing");
   CLI11_PARSE(app, argc, argv);
 
   omp_set_num_threads(threads);
+  dem::set_default_thread_policy({policy == "adaptive"});
   scene::CrushSpec spec;
   spec.diameter = 100e-9;
   spec.particles = particles;
@@ -90,22 +103,43 @@ int main(int argc, char** argv) {
   sys.set_platen_velocity(1, dem::Vec3(0, 0, -v));
   const long long rebuilds0 = sys.rebuild_count();
   double wall = 0.0;
+  std::map<int, long long> threads_used;  // steps per thread count
+  pid_t busy = -1;
   try {
     sys.run(50);  // warm-up: first neighbour build, caches
+    if (background_load) {
+      busy = fork();
+      if (busy == 0) {  // child: one busy core until killed
+        volatile unsigned long long x = 0;
+        for (;;) x = x + 1;
+      }
+      usleep(100000);
+    }
     CALLGRIND_START_INSTRUMENTATION;
     const auto t0 = std::chrono::steady_clock::now();
-    sys.run(steps);
+    for (long long k = 0; k < steps; ++k) {
+      sys.step();
+      ++threads_used[sys.threads_last_step()];
+    }
     wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     CALLGRIND_STOP_INSTRUMENTATION;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "powdem-bench: run failed: %s\n", e.what());
+    if (busy > 0) { kill(busy, SIGKILL); waitpid(busy, nullptr, 0); }
     return 1;
   }
+  if (busy > 0) { kill(busy, SIGKILL); waitpid(busy, nullptr, 0); }
+  nlohmann::json used = nlohmann::json::object();
+  for (const auto& [t, n] : threads_used) used[std::to_string(t)] = n;
+  int contacts = 0;
+  for (const auto& pv : sys.interacting_pairs()) contacts += pv.touching ? 1 : 0;
   const std::size_t n = sys.particles().size();
   nlohmann::json j = {{"scene", scene_name}, {"particles", n}, {"steps", steps}, {"threads", threads},
                       {"wall_seconds", wall}, {"particle_steps_per_second", double(n) * double(steps) / wall},
                       {"pairs", sys.pair_count()}, {"rebuilds", sys.rebuild_count() - rebuilds0},
-                      {"bonds", setup.bonds}, {"breaks", sys.break_log().size()}, {"time_step", setup.time_step}};
+                      {"bonds", setup.bonds}, {"breaks", sys.break_log().size()}, {"time_step", setup.time_step},
+                      {"contacts", contacts}, {"thread_policy", policy}, {"threads_used", used},
+                      {"background_load", background_load}};
   if (as_json) std::printf("%s\n", j.dump().c_str());
   else std::printf("%s: %zu particles x %lld steps, %d threads: %.3f s, %.3g particle-steps/s\n", scene_name.c_str(), n, steps,
                    threads, wall, double(n) * double(steps) / wall);

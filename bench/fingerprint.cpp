@@ -65,10 +65,13 @@ int main(int argc, char** argv) {
   CLI::App app{"powdem-fingerprint: bit-level hashes of small engine scenes"};
   std::string cache = "build/release/test-cache";
   int threads = 1;
+  bool adaptive = false;
   app.add_option("--cache", cache, "packing cache with the 4000-particle packing")->capture_default_str();
   app.add_option("--threads", threads, "OpenMP threads")->capture_default_str();
+  app.add_flag("--adaptive", adaptive, "let the engine use fewer threads when faster (default: exactly --threads)");
   CLI11_PARSE(app, argc, argv);
   omp_set_num_threads(threads);
+  dem::set_default_thread_policy({adaptive});
 
   {  // periodic cell, friction, set_box, virial stress
     scene::PackingSpec ps;

@@ -15,11 +15,13 @@
 // second kick and guards.
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <sstream>
 #include <omp.h>
 #include "impl.hpp"
 #include "pair_evaluators.hpp"
+#include "threads.hpp"
 
 namespace powdem::dem {
 
@@ -28,7 +30,7 @@ struct Worst {
   double ratio = 0.0;
   std::size_t pair = std::numeric_limits<std::size_t>::max();
   void offer(double ov, std::size_t k) {  // the largest ratio; ties: the lowest pair
-    if (ov > ratio || (ov == ratio && k < pair)) { ratio = ov; pair = k; }
+    if (ov > ratio || (ov == ratio && k < pair)) [[unlikely]] { ratio = ov; pair = k; }
   }
 };
 struct PendingBreak {
@@ -168,99 +170,112 @@ struct PairKernel {
   }
 };
 
-template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
-void System::Impl::force_pass(bool kick) {
-  const int nth = omp_get_max_threads();
-  if (!partition.valid || partition.threads != nth) partition_threads(nth);
-  const ThreadPartition& tp = partition;
-
-  const ContactModel& c = model;
-  const PairKernel<Adh, Fric, Bond, Rot, Per> kernel_proto{
-      {c.pair_normal, c.pair_tangential, c.damping, c.tangential_damping_ratio},
-      {c.bridge, c.damping, c.bridge_tangential_damping_ratio},
-      {c.bridge, c.pair_normal, c.pair_tangential, c.damping},
-      &domain, particles.x.data(), particles.v.data(), particles.w.data(), particles.r.data(),
-      pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
-      Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), &history, history_dt};
-  const double h_dt = history_dt;
-  std::vector<ThreadResults> results(static_cast<std::size_t>(nth));
-
-  Particles& p = particles;
-  Vec3* const Fp = p.f.data();
-  Vec3* const Tp = p.t.data();
-  Vec3* const pair_F = pairs.force_on_i.data();
-  Vec3* const pair_Ti = pairs.torque_on_i.data();
-  Vec3* const pair_Tj = pairs.torque_on_j.data();
-  const std::uint8_t* const touch = pairs.touching.data();
-
-  // Platens: rigid, one deformable body, R* = R.
-  const HertzDMT& plat_normal = c.platen_normal;
-  const Mindlin& plat_mindlin = c.platen_tangential;
-  const bool plat_fric = physics.friction && c.platen_friction;
-  const double beta = c.damping;
-  const std::size_t nplat = platens.size();
-  if (nplat > std::size(ThreadResults{}.platen_worst)) throw std::logic_error("too many platens");
+// The phases of a pass, each its own function so that each keeps the compiler's whole
+// inlining budget (one big outlined region stopped inlining Eigen's small functions).
+namespace {
+// First kick and drift (velocity Verlet) of particles [b, e): the largest squared
+// displacement since the last neighbour build.
+template <bool Rot>
+[[gnu::flatten, gnu::noinline]] double kick_drift(Particles& p, const std::vector<Vec3>& x_at_build, std::size_t b,
+                                                  std::size_t e, double dt) {
   const double half = 0.5 * dt;
-  const bool check_dom = guards.check_domain;
-  const bool freeze = guards.freeze_escaped;
-  // (escape_speed_limit x wave speed)^2 = limit^2 E V / m: compared per particle.
-  const double esc2 = guards.escape_speed_limit * guards.escape_speed_limit * material.E * 4.0 / 3.0 * dem::pi;
+  double max_d2 = 0.0;
+  for (std::size_t i = b; i < e; ++i) {
+    p.v[i] += half * p.inv_m[i] * p.f[i];
+    if constexpr (Rot) p.w[i] += half * p.inv_I[i] * p.t[i];
+    p.x[i] += dt * p.v[i];
+    max_d2 = std::max(max_d2, (p.x[i] - x_at_build[i]).squaredNorm());
+  }
+  return max_d2;
+}
 
-#pragma omp parallel num_threads(nth)
-  {
-    flush_denormals();
-    const int tid = omp_get_thread_num();
-    ThreadResults& my = results[std::size_t(tid)];
-    const PairKernel<Adh, Fric, Bond, Rot, Per> compute = kernel_proto;
-    // Phase 1: boundary pairs, shared evenly, into their slots.
-    if (!tp.boundary.empty()) {
-#pragma omp for schedule(static)
-      for (std::size_t b = 0; b < tp.boundary.size(); ++b) {
-        const std::size_t k = tp.boundary[b];
-        compute(k, my, pair_F[k], pair_Ti[k], pair_Tj[k]);
-      }
+// Where pair results go.
+struct PairSlots {
+  Vec3* Fp;        // per particle: force and torque sums
+  Vec3* Tp;
+  Vec3* pair_F;    // per pair: force on i, torques on i and j (boundary pairs)
+  Vec3* pair_Ti;
+  Vec3* pair_Tj;
+  const std::uint8_t* touch;
+};
+
+// Phase 1: this thread's share of the boundary pairs, into their slots.
+template <bool Rot, class Kernel>
+[[gnu::flatten, gnu::noinline]] void boundary_pairs(const Kernel& compute, const ThreadPartition& tp, int tid, int nth,
+                                                    ThreadResults& my, const PairSlots& out) {
+  const std::size_t nb = tp.boundary.size();
+  for (std::size_t b = nb * std::size_t(tid) / std::size_t(nth); b < nb * std::size_t(tid + 1) / std::size_t(nth); ++b) {
+    const std::size_t k = tp.boundary[b];
+    compute(k, my, out.pair_F[k], out.pair_Ti[k], out.pair_Tj[k]);
+  }
+}
+
+// Phase 2: the owned particles' sums in pair order: the boundary contributions they
+// receive (all from earlier ranges), then the owned pairs in order.
+template <bool Rot, class Kernel>
+[[gnu::flatten, gnu::noinline]] void own_pairs(const Kernel& compute, const ThreadPartition& tp, int tid, ThreadResults& my,
+                                               const PairSlots& out) {
+  Vec3* const Fp = out.Fp;
+  Vec3* const Tp = out.Tp;
+  const std::size_t pb = tp.particle_begin[std::size_t(tid)], pe = tp.particle_begin[std::size_t(tid) + 1];
+  for (std::size_t q = pb; q < pe; ++q) {
+    Vec3 F = Vec3::Zero(), T = Vec3::Zero();
+    for (std::uint32_t e = tp.in_start[q]; e < tp.in_start[q + 1]; ++e) {
+      const std::uint32_t k = tp.in_pair[e];
+      if (!out.touch[k]) continue;
+      F -= out.pair_F[k];
+      if constexpr (Rot) T += out.pair_Tj[k];
     }
-    // Phase 2: own particles' sums in pair order.
-    const std::size_t pb = tp.particle_begin[std::size_t(tid)], pe = tp.particle_begin[std::size_t(tid) + 1];
+    Fp[q] = F;
+    if constexpr (Rot) Tp[q] = T;
+  }
+  const std::uint8_t* const is_boundary = tp.is_boundary.data();
+  const std::size_t kb = tp.pair_begin[std::size_t(tid)], ke = tp.pair_begin[std::size_t(tid) + 1];
+  for (std::size_t k = kb; k < ke; ++k) {
+    const std::uint32_t i = compute.I[k], j = compute.J[k];
+    if (is_boundary[k]) {
+      if (!out.touch[k]) continue;
+      Fp[i] += out.pair_F[k];
+      if constexpr (Rot) Tp[i] += out.pair_Ti[k];
+      continue;
+    }
+    Vec3 Fi, Ti, Tj;
+    if (!compute(k, my, Fi, Ti, Tj)) continue;
+    out.pair_F[k] = Fi;  // for virial_stress()
+    Fp[i] += Fi;
+    Fp[j] -= Fi;
+    if constexpr (Rot) {
+      Tp[i] += Ti;
+      Tp[j] += Tj;
+    }
+  }
+}
+
+// Phase 3, per owned particle: platen contacts (rigid, one deformable body, R* = R),
+// second kick, guards.
+struct ParticleFinish {
+  Particles& p;
+  const std::vector<Platen>& platens;
+  std::vector<PlatenContacts>& contacts;
+  const std::vector<std::uint8_t>& frozen;
+  const Domain& domain;
+  const HertzDMT& normal;
+  const Mindlin& mindlin;
+  bool friction;
+  double beta, h_dt, half;
+  bool kick, check_domain, freeze;
+  double esc2;  // (escape_speed_limit x wave speed)^2 = limit^2 E V / m
+
+  template <bool Rot>
+  [[gnu::flatten, gnu::noinline]] void run(std::size_t pb, std::size_t pe, ThreadResults& my) const {
+    const std::size_t nplat = platens.size();
     for (std::size_t q = pb; q < pe; ++q) {
-      Vec3 F = Vec3::Zero(), T = Vec3::Zero();
-      for (std::uint32_t e = tp.in_start[q]; e < tp.in_start[q + 1]; ++e) {
-        const std::uint32_t k = tp.in_pair[e];
-        if (!touch[k]) continue;
-        F -= pair_F[k];
-        if constexpr (Rot) T += pair_Tj[k];
-      }
-      Fp[q] = F;
-      if constexpr (Rot) Tp[q] = T;
-    }
-    const std::uint8_t* const is_boundary = tp.is_boundary.data();
-    const std::size_t kb = tp.pair_begin[std::size_t(tid)], ke = tp.pair_begin[std::size_t(tid) + 1];
-    for (std::size_t k = kb; k < ke; ++k) {
-      const std::uint32_t i = compute.I[k], j = compute.J[k];
-      if (is_boundary[k]) {
-        if (!touch[k]) continue;
-        Fp[i] += pair_F[k];
-        if constexpr (Rot) Tp[i] += pair_Ti[k];
-        continue;
-      }
-      Vec3 Fi, Ti, Tj;
-      if (!compute(k, my, Fi, Ti, Tj)) continue;
-      pair_F[k] = Fi;  // for virial_stress()
-      Fp[i] += Fi;
-      Fp[j] -= Fi;
-      if constexpr (Rot) {
-        Tp[i] += Ti;
-        Tp[j] += Tj;
-      }
-    }
-    // Phase 3, per own particle: platen contacts, second kick, guards.
-    for (std::size_t q = pb; q < pe; ++q) {
-      Vec3 F = Fp[q];
+      Vec3 F = p.f[q];
       Vec3 T = Vec3::Zero();
-      if constexpr (Rot) T = Tp[q];
+      if constexpr (Rot) T = p.t[q];
       for (std::size_t s = 0; s < nplat; ++s) {
         const Platen& pl = platens[s];
-        PlatenContacts& pc = platen_contacts[s];
+        PlatenContacts& pc = contacts[s];
         const double gap = (p.x[q] - pl.point).dot(pl.normal);
         const double h = p.r[q] - gap;
         if (h < 0.0) {
@@ -275,37 +290,118 @@ void System::Impl::force_pass(bool kick) {
         if constexpr (Rot) vrel += arm * p.w[q].cross(n);
         const double vn = vrel.dot(n);
         const Vec3 vt = vrel - vn * n;
-        const NormalResult nr = plat_normal.force<true>(h, p.r[q]);
+        const NormalResult nr = normal.force<true>(h, p.r[q]);
         double Nf = nr.N;
         if (beta > 0.0) Nf += damping_coefficient(beta, p.m[q], nr.k) * vn;
         Vec3 Tc = Vec3::Zero();
-        if (plat_fric) {
+        if (friction) {
           rotate_history(pc.tangential[q], n, Rot ? p.w[q].dot(n) * h_dt : 0.0);
-          plat_mindlin(pc.tangential[q], vt, h_dt, nr.a, nr.N_rep);
+          mindlin(pc.tangential[q], vt, h_dt, nr.a, nr.N_rep);
           Tc = pc.tangential[q];
-          if (beta > 0.0) Tc -= damping_coefficient(beta, p.m[q], plat_mindlin.stiffness(nr.a)) * vt;
+          if (beta > 0.0) Tc -= damping_coefficient(beta, p.m[q], mindlin.stiffness(nr.a)) * vt;
         }
         pc.force[q] = -Nf * n + Tc;
         pc.torque[q] = Rot ? Vec3(arm * n.cross(Tc)) : Vec3::Zero();
         F += pc.force[q];
         T += pc.torque[q];
       }
-      Fp[q] = F;
+      p.f[q] = F;
       if (kick) p.v[q] += half * p.inv_m[q] * F;
       if constexpr (Rot) {
-        Tp[q] = T;
+        p.t[q] = T;
         if (kick) p.w[q] += half * p.inv_I[q] * T;
       }
       const double probe = p.x[q].sum() + p.v[q].sum() + p.w[q].sum();
       if (!std::isfinite(probe)) {
         my.first_bad = std::min(my.first_bad, q);
-      } else if (check_dom && !frozen[q] && !domain.inside(p.x[q])) {
+      } else if (check_domain && !frozen[q] && !domain.inside(p.x[q])) {
         const double r3 = p.r[q] * p.r[q] * p.r[q];
         if (freeze && p.v[q].squaredNorm() * p.m[q] < esc2 * r3) ++my.leaving;
         else my.first_bad = std::min(my.first_bad, q);
       }
     }
   }
+};
+}  // namespace
+
+template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
+bool System::Impl::force_pass(PassMode mode, int nth) {
+  const bool stepping = mode == PassMode::Step;
+  if (!stepping && (!partition.valid || partition.threads != nth)) partition_threads(nth);
+  std::vector<ThreadResults> results(static_cast<std::size_t>(nth));
+  std::vector<double> drift_max(static_cast<std::size_t>(nth), 0.0);
+  SpinBarrier barrier(nth);
+  bool rebuilt = false;
+  std::exception_ptr error;
+
+  const ContactModel& c = model;
+  Particles& p = particles;
+  if (platens.size() > std::size(ThreadResults{}.platen_worst)) throw std::logic_error("too many platens");
+  const double h_dt = history_dt;
+  const ParticleFinish finish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
+                              physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
+                              stepping, guards.check_domain, guards.freeze_escaped,
+                              guards.escape_speed_limit * guards.escape_speed_limit * material.E * 4.0 / 3.0 * dem::pi};
+
+#pragma omp parallel num_threads(nth)
+  {
+    flush_denormals();
+    const int tid = omp_get_thread_num();
+    ThreadResults& my = results[std::size_t(tid)];
+    if (stepping) {
+      const std::size_t N = p.size();
+      drift_max[std::size_t(tid)] = kick_drift<Rot>(p, x_at_build, N * std::size_t(tid) / std::size_t(nth),
+                                                    N * std::size_t(tid + 1) / std::size_t(nth), dt);
+      // Read before the barrier: thread 0 may change the partition after it.
+      const bool repartition = !partition.valid || partition.threads != nth;
+      if (tid == 0) {
+        for (auto& pl : platens) pl.point += dt * pl.velocity;
+        ++step_count;
+        time += dt;
+      }
+      barrier.wait();
+      // A rebuild when some particle moved more than half the skin since the last one:
+      // every thread reads the same maxima, so all take the same branch.
+      const bool rebuild = *std::max_element(drift_max.begin(), drift_max.end()) > 0.25 * skin * skin;
+      if (rebuild || repartition) {
+        if (rebuild) {
+          if (tid == 0) {
+            rebuilt = true;
+            try { build_begin(nth); } catch (...) { error = std::current_exception(); }
+          }
+          barrier.wait();
+          if (!error) build_candidates(tid, nth);
+          barrier.wait();
+        }
+        if (tid == 0 && !error) {
+          try {
+            if (rebuild) build_end();
+            partition_threads(nth);
+          } catch (...) { error = std::current_exception(); }
+        }
+        barrier.wait();
+      }
+    }
+    if (!error) {
+      const ThreadPartition& tp = partition;
+      const PairKernel<Adh, Fric, Bond, Rot, Per> compute{
+          {c.pair_normal, c.pair_tangential, c.damping, c.tangential_damping_ratio},
+          {c.bridge, c.damping, c.bridge_tangential_damping_ratio},
+          {c.bridge, c.pair_normal, c.pair_tangential, c.damping},
+          &domain, p.x.data(), p.v.data(), p.w.data(), p.r.data(),
+          pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
+          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), &history, h_dt};
+      const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), pairs.torque_on_i.data(),
+                            pairs.torque_on_j.data(), pairs.touching.data()};
+      if (!tp.boundary.empty()) {
+        boundary_pairs<Rot>(compute, tp, tid, nth, my, slots);
+        barrier.wait();
+      }
+      own_pairs<Rot>(compute, tp, tid, my, slots);
+      finish.run<Rot>(tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1], my);
+    }
+  }
+  if (error) std::rethrow_exception(error);
 
   // Serial, in a fixed order: guards, breaks (in pair order), platen totals, escapes.
   Worst w;
@@ -331,7 +427,7 @@ void System::Impl::force_pass(bool kick) {
       history.break_bridge(k, d);
     }
   }
-  for (std::size_t s = 0; s < nplat; ++s) {
+  for (std::size_t s = 0; s < platens.size(); ++s) {
     double worst = 0.0;
     for (const auto& r : results) worst = std::max(worst, r.platen_worst[s]);
     if (worst > guards.max_overlap) {
@@ -352,25 +448,25 @@ void System::Impl::force_pass(bool kick) {
   int leaving = 0;
   for (const auto& r : results) { first_bad = std::min(first_bad, r.first_bad); leaving += r.leaving; }
   finish_particles(first_bad, leaving);
+  return rebuilt;
 }
 
 namespace {
 template <int Bits>
-void dispatch(System::Impl& s, int bits, bool kick) {
+bool dispatch(System::Impl& s, int bits, PassMode mode, int threads) {
   if constexpr (Bits >= 0) {
-    if (bits == Bits) {
-      s.force_pass<bool(Bits & 1), bool(Bits & 2), bool(Bits & 4), bool(Bits & 8), bool(Bits & 16)>(kick);
-      return;
-    }
-    dispatch<Bits - 1>(s, bits, kick);
+    if (bits == Bits)
+      return s.force_pass<bool(Bits & 1), bool(Bits & 2), bool(Bits & 4), bool(Bits & 8), bool(Bits & 16)>(mode, threads);
+    return dispatch<Bits - 1>(s, bits, mode, threads);
   }
+  return false;
 }
 }  // namespace
 
-void System::Impl::forces(bool kick) {
+bool System::Impl::pass(PassMode mode, int threads) {
   const int bits = int(physics.adhesion) | int(physics.friction) << 1 | int(physics.bonds) << 2 |
                    int(physics.rotation) << 3 | int(domain.any_periodic()) << 4;
-  dispatch<31>(*this, bits, kick);
+  return dispatch<31>(*this, bits, mode, threads);
 }
 
 }  // namespace powdem::dem

@@ -1,7 +1,11 @@
 #pragma once
 // Private state of System, shared by the engine's translation units.
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <vector>
 #include "pair_history.hpp"
+#include "threads.hpp"
 #include "powdem/dem/contact_model.hpp"
 #include "powdem/dem/system.hpp"
 
@@ -40,11 +44,37 @@ struct ThreadPartition {
   std::vector<std::uint32_t> in_start, in_pair;
 };
 
+// Cell grid of a neighbour build.
+struct Grid {
+  Vec3 lo = Vec3::Zero();
+  std::array<int, 3> n{1, 1, 1};
+  Vec3 size = Vec3::Zero();  // cell edge per axis
+  int index(const Vec3& x, const std::array<bool, 3>& per) const {
+    std::array<int, 3> c{};
+    for (int k = 0; k < 3; ++k) {
+      int ck = int(std::floor((x[k] - lo[k]) / size[k]));
+      if (per[k]) ck = ((ck % n[k]) + n[k]) % n[k];
+      c[k] = std::clamp(ck, 0, n[k] - 1);
+    }
+    return (c[2] * n[1] + c[1]) * n[0] + c[0];
+  }
+};
+
+// Scratch of a neighbour build, shared by its serial and parallel parts.
+struct NeighbourScratch {
+  Grid grid;
+  std::vector<int> cell_of, start;
+  std::vector<std::uint32_t> sorted;
+  std::vector<std::vector<std::uint64_t>> local;  // candidate keys per thread chunk
+};
+
 // One platen's contacts, per particle: Mindlin history and the last results.
 struct PlatenContacts {
   std::vector<Vec3> tangential, force, torque;
   std::vector<std::uint8_t> touching;
 };
+
+enum class PassMode { Evaluate, Step };
 
 struct System::Impl {
   Particles particles;
@@ -69,18 +99,29 @@ struct System::Impl {
   PairList pairs;
   PairHistory history;
   ThreadPartition partition;
+  ThreadTuner tuner;
+  int last_threads = 1;
 
   std::vector<Vec3> x_at_build;          // positions at the last neighbour build
   std::vector<BreakEvent> breaks;
   std::vector<std::uint8_t> frozen;      // left the domain and frozen (Guards::freeze_escaped)
   std::vector<std::uint32_t> escaped;    // the frozen ones, in order
 
-  void build();                    // neighbour.cpp
+  NeighbourScratch scratch;
+
+  // neighbour.cpp: build() = build_begin (serial), build_candidates (per thread chunk),
+  // build_end (serial); the parts can run inside a parallel region.
+  void build();
+  void build_begin(int threads);
+  void build_candidates(int tid, int nt);
+  void build_end();
   void pair_constants();
-  // forces.cpp: pair and platen forces, per-particle sums, optional second kick, guards.
-  void forces(bool kick);
+  // forces.cpp: one parallel region. Step: first kick and drift, a neighbour rebuild if
+  // needed, then (both modes) pair and platen forces, per-particle sums, guards, and for a
+  // step the second kick. Returns whether it rebuilt the neighbour list.
+  bool pass(PassMode mode, int threads);
   template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
-  void force_pass(bool kick);
+  bool force_pass(PassMode mode, int threads);
   void partition_threads(int threads);
   void finish_particles(std::size_t first_bad, int leaving);  // system.cpp: escapes, guard errors
 };

@@ -11,24 +11,17 @@
 
 namespace powdem::dem {
 
-namespace {
-struct Grid {
-  Vec3 lo;
-  std::array<int, 3> n{1, 1, 1};
-  Vec3 size;  // cell edge per axis
-  int index(const Vec3& x, const std::array<bool, 3>& per) const {
-    std::array<int, 3> c{};
-    for (int k = 0; k < 3; ++k) {
-      int ck = int(std::floor((x[k] - lo[k]) / size[k]));
-      if (per[k]) ck = ((ck % n[k]) + n[k]) % n[k];
-      c[k] = std::clamp(ck, 0, n[k] - 1);
-    }
-    return (c[2] * n[1] + c[1]) * n[0] + c[0];
-  }
-};
-}  // namespace
 
 void System::Impl::build() {
+  const int nth = omp_get_max_threads();
+  build_begin(nth);
+#pragma omp parallel num_threads(nth)
+  build_candidates(omp_get_thread_num(), omp_get_num_threads());
+  build_end();
+}
+
+// Serial part: wrap positions, size the grid, sort particles by cell.
+void System::Impl::build_begin(int threads) {
   const std::size_t N = particles.size();
   for (auto& x : particles.x) domain.wrap(x);
 
@@ -36,7 +29,8 @@ void System::Impl::build() {
   for (double r : particles.r) r_max = std::max(r_max, r);
   const double cut = 2.0 * r_max + skin;
 
-  Grid g;
+  Grid& g = scratch.grid;
+  g = Grid{};
   Vec3 lo = domain.lo, hi = domain.hi;
   for (int k = 0; k < 3; ++k) {
     if (!domain.periodic[k]) {
@@ -70,16 +64,31 @@ void System::Impl::build() {
   const int ncell = g.n[0] * g.n[1] * g.n[2];
 
   // Counting sort of particles by cell (stable: ascending index inside a cell).
-  std::vector<int> cell_of(N);
-  std::vector<int> start(ncell + 1, 0);
+  auto& cell_of = scratch.cell_of;
+  auto& start = scratch.start;
+  cell_of.resize(N);
+  start.assign(std::size_t(ncell) + 1, 0);
   for (std::size_t i = 0; i < N; ++i) { cell_of[i] = g.index(particles.x[i], domain.periodic); ++start[cell_of[i] + 1]; }
   for (int c = 0; c < ncell; ++c) start[c + 1] += start[c];
-  std::vector<std::uint32_t> sorted(N);
+  auto& sorted = scratch.sorted;
+  sorted.resize(N);
   {
     std::vector<int> fill(start.begin(), start.end() - 1);
     for (std::size_t i = 0; i < N; ++i) sorted[fill[cell_of[i]]++] = std::uint32_t(i);
   }
 
+  scratch.local.resize(std::size_t(threads));
+  for (auto& l : scratch.local) l.clear();
+}
+
+// Candidate pairs of the particles [N tid / nt, N (tid + 1) / nt), each particle's sorted
+// by j: the chunks joined in order give the same list whatever the thread count.
+void System::Impl::build_candidates(int tid, int nt) {
+  const std::size_t N = particles.size();
+  const Grid& g = scratch.grid;
+  const auto& cell_of = scratch.cell_of;
+  const auto& start = scratch.start;
+  const auto& sorted = scratch.sorted;
   // Neighbour cells of each cell, without duplicates (small periodic grids).
   auto neighbours = [&](int c, std::array<int, 27>& out) {
     const int cx = c % g.n[0], cy = (c / g.n[0]) % g.n[1], cz = c / (g.n[0] * g.n[1]);
@@ -101,35 +110,31 @@ void System::Impl::build() {
         }
     return cnt;
   };
-
-  // Candidate pairs, built in contiguous index chunks per thread and joined in order.
-  const int nth = omp_get_max_threads();
-  std::vector<std::vector<std::uint64_t>> local(nth);
   const bool per = domain.any_periodic();
-#pragma omp parallel num_threads(nth)
-  {
-    const int tid = omp_get_thread_num(), nt = omp_get_num_threads();
-    const std::size_t b = N * tid / nt, e = N * (tid + 1) / nt;
-    auto& out = local[tid];
-    std::vector<std::uint32_t> js;
-    std::array<int, 27> nb{};
-    for (std::size_t i = b; i < e; ++i) {
-      js.clear();
-      const int cnt = neighbours(cell_of[i], nb);
-      for (int q = 0; q < cnt; ++q) {
-        for (int s = start[nb[q]]; s < start[nb[q] + 1]; ++s) {
-          const std::uint32_t j = sorted[s];
-          if (j <= i) continue;
-          const Vec3 d = per ? domain.separation(particles.x[i], particles.x[j]) : Vec3(particles.x[j] - particles.x[i]);
-          const double rc = particles.r[i] + particles.r[j] + skin;
-          if (d.squaredNorm() < rc * rc) js.push_back(j);
-        }
+  const std::size_t b = N * std::size_t(tid) / std::size_t(nt), e = N * std::size_t(tid + 1) / std::size_t(nt);
+  auto& out = scratch.local[std::size_t(tid)];
+  std::vector<std::uint32_t> js;
+  std::array<int, 27> nb{};
+  for (std::size_t i = b; i < e; ++i) {
+    js.clear();
+    const int cnt = neighbours(cell_of[i], nb);
+    for (int q = 0; q < cnt; ++q) {
+      for (int s = start[std::size_t(nb[q])]; s < start[std::size_t(nb[q]) + 1]; ++s) {
+        const std::uint32_t j = sorted[std::size_t(s)];
+        if (j <= i) continue;
+        const Vec3 d = per ? domain.separation(particles.x[i], particles.x[j]) : Vec3(particles.x[j] - particles.x[i]);
+        const double rc = particles.r[i] + particles.r[j] + skin;
+        if (d.squaredNorm() < rc * rc) js.push_back(j);
       }
-      std::sort(js.begin(), js.end());
-      for (auto j : js) out.push_back((std::uint64_t(i) << 32) | j);
     }
+    std::sort(js.begin(), js.end());
+    for (auto j : js) out.push_back((std::uint64_t(i) << 32) | j);
   }
+}
 
+// Serial part: merge the candidates with the old list.
+void System::Impl::build_end() {
+  auto& local = scratch.local;
   // Merge with the old list: carry history by key, keep every bonded pair.
   PairList merged;
   PairHistory merged_history;

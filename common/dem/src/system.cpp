@@ -1,17 +1,26 @@
 // Velocity Verlet (kick-drift-kick) for translation and rotation of spheres, the numerical
 // guards, and the System's observers.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <omp.h>
 #include "impl.hpp"
 
 namespace powdem::dem {
+
+namespace {
+ThreadPolicy default_thread_policy;
+}  // namespace
+
+void set_default_thread_policy(const ThreadPolicy& policy) { default_thread_policy = policy; }
 
 System::System(Particles particles, Domain domain, Material material, Physics physics, double skin,
                Guards guards)
     : impl_(std::make_unique<Impl>()) {
   auto& s = *impl_;
+  s.tuner.adaptive = default_thread_policy.adaptive;
   s.particles = std::move(particles);
   s.domain = domain;
   s.material = material;
@@ -108,33 +117,21 @@ void System::step() {
   auto& s = *impl_;
   flush_denormals();
   if (!(s.dt > 0.0)) throw std::logic_error("time step not set");
-  const std::size_t N = s.particles.size();
+  const int max_threads = omp_get_max_threads();
   if (s.need_build) {  // forces at the initial state; histories do not advance
     s.build();
     s.history_dt = 0.0;
-    s.forces(false);
+    s.pass(PassMode::Evaluate, max_threads);
   }
   s.history_dt = s.dt;
-  const double dt = s.dt, half = 0.5 * dt;
-  const bool rot = s.physics.rotation;
-  Particles& p = s.particles;
-  double max_d2 = 0.0;
-#pragma omp parallel reduction(max : max_d2)
-  {
-    flush_denormals();
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < N; ++i) {
-      p.v[i] += half * p.inv_m[i] * p.f[i];
-      if (rot) p.w[i] += half * p.inv_I[i] * p.t[i];
-      p.x[i] += dt * p.v[i];
-      max_d2 = std::max(max_d2, (p.x[i] - s.x_at_build[i]).squaredNorm());
-    }
-  }
-  for (auto& pl : s.platens) pl.point += dt * pl.velocity;
-  ++s.step_count;
-  s.time += dt;
-  if (max_d2 > 0.25 * s.skin * s.skin) s.build();
-  s.forces(true);
+  // One parallel region: first kick, drift, rebuild if needed, forces, second kick. The
+  // thread count may be below the allowed maximum when that is measured faster (results
+  // are bitwise the same for every count; threads.hpp).
+  const int threads = s.tuner.choose(max_threads);
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool rebuilt = s.pass(PassMode::Step, threads);
+  s.tuner.record(threads, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), rebuilt);
+  s.last_threads = threads;
 }
 
 namespace {
@@ -182,7 +179,7 @@ void System::evaluate() {
   auto& s = *impl_;
   if (s.need_build) s.build();
   s.history_dt = s.dt;
-  s.forces(false);
+  s.pass(PassMode::Evaluate, omp_get_max_threads());
 }
 
 void System::run(long long steps) {
@@ -221,6 +218,8 @@ void System::set_material(const Material& m) {
   impl_->pair_constants();  // bridge damping depends on the material
 }
 Guards& System::guards() { return impl_->guards; }
+void System::set_thread_policy(const ThreadPolicy& policy) { impl_->tuner.adaptive = policy.adaptive; }
+int System::threads_last_step() const { return impl_->last_threads; }
 
 void System::set_box(const Vec3& lo, const Vec3& hi) {
   auto& s = *impl_;

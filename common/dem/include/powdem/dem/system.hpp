@@ -71,6 +71,16 @@ struct PairView {              // a pair in contact or bonded, for observers
   bool touching;               // in contact now (intact bonds always count)
 };
 
+// How many threads a step uses: up to omp_get_max_threads(). With `adaptive` (the
+// default) a step may run with fewer when the engine measures that to be faster, e.g. on a
+// host where another process keeps a core busy. Results are bitwise identical for every
+// thread count, so this changes only the speed.
+struct ThreadPolicy {
+  bool adaptive = true;
+};
+// The policy of Systems constructed afterwards (process-wide default).
+void set_default_thread_policy(const ThreadPolicy& policy);
+
 class System {
  public:
   System(Particles particles, Domain domain, Material material, Physics physics, double skin,
@@ -120,6 +130,8 @@ class System {
   const Material& material() const;
   void set_material(const Material& m);   // e.g. switch friction on after packing
   Guards& guards();
+  void set_thread_policy(const ThreadPolicy& policy);
+  int threads_last_step() const;   // threads the last step() ran with
 
   // Periodic cells: change the lengths, mapping positions affinely about the lower corner
   // (imposed homogeneous strain).
