@@ -21,6 +21,10 @@ add_subdirectory(server)
 add_subdirectory(worker)
 add_subdirectory(client)
 
+# systemd units and their environment file (deploy/systemd), ExecStart at the install prefix.
+install(CODE "set(POWDEM_UNITS_STAGE \"${CMAKE_BINARY_DIR}/deploy-systemd\")")
+install(SCRIPT deploy/systemd/install-units.cmake)
+
 if(POWDEM_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
@@ -28,3 +32,7 @@ if(POWDEM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
 endif()
+
+# The coordinator and the client's query commands never reach the engine (docs/SERVICE.md).
+include(cmake/EngineFree.cmake)
+powdem_assert_engine_free(powdemd powdem_server powdem_client powdem_io powdem_daemon powdem_proto)

@@ -18,12 +18,12 @@ powdem="$build/client/powdem"
 mkdir -p "$out"
 export OMP_NUM_THREADS=1
 
-# run TAG BOND DIAMETER SEED STRAIN_MAX PARTICLES NUMERICS_JSON
+# run TAG BOND DIAMETER SEED STRAIN_MAX PARTICLES CRUSH_NUMERICS_JSON [NUMERICS_JSON]
 run() {
-  local tag=$1 bond=$2 d=$3 seed=$4 smax=$5 n=$6 numerics=$7
+  local tag=$1 bond=$2 d=$3 seed=$4 smax=$5 n=$6 crush_numerics=$7 numerics=${8:-"{}"}
   cat > "$out/$tag.json" <<EOF
 {"test": "crush", "bond_state": "$bond", "diameter": $d, "particles": $n, "seed": $seed,
- "crush": {"strain_max": $smax}, "numerics": $numerics}
+ "crush": {"strain_max": $smax, "numerics": $crush_numerics}, "numerics": $numerics}
 EOF
   if ! "$powdem" sim "$out/$tag.json" --out "$out/$tag" > "$out/$tag.log" 2>&1; then
     echo "$tag FAILED: $(tail -1 "$out/$tag.log")"; return 0
@@ -32,6 +32,7 @@ EOF
 import csv, json, sys
 d, tag = sys.argv[1], sys.argv[2]
 r = json.load(open(d + "/result.json"))
+c, q = r["crush"], r["quasi_static"]  # the test block, the quasi-static check (docs/FORMATS.md)
 rows = list(csv.DictReader(open(d + "/curve.csv")))
 e = [float(x["strain"]) for x in rows]; s = [float(x["stress"]) for x in rows]
 # Peak then lower plateau (docs/CRUSHING.md): on the curve smoothed over +-5 points, the
@@ -45,9 +46,9 @@ tail = [ss[i] for i in range(len(ss)) if e[i] >= e[-1] - 0.01]
 print("%s strength %.4g MPa at %.4f (max %.4g at %.4f) first_drop %d behaviour %s steps %d "
       "loading_rate %.3g inertial_number %.3g imbalance mean %.3f max %.3f energy_ratio_max %.3g "
       "end/max %.2f peak_then_lower %s" % (
-      tag, r["strength"] * 1e-6, r["strain_at_strength"], r["max_stress"] * 1e-6, r["strain_at_max"],
-      r["first_drop"], r["behaviour"], r["steps"], r["numerics_used"]["loading_rate"], r["inertial_number"],
-      r["force_imbalance_mean"], r["force_imbalance_max"], r["energy_ratio_max"],
+      tag, c["strength"] * 1e-6, c["strain_at_strength"], c["max_stress"] * 1e-6, c["strain_at_max"],
+      c["first_drop"], c["behaviour"], r["steps"], c["numerics_used"]["loading_rate"], q["inertial_number"],
+      q["force_imbalance_mean"], q["force_imbalance_max"], q["energy_ratio_max"],
       sum(tail) / len(tail) / ss[ip], "yes" if peak else "no"))
 PY
 }
@@ -75,10 +76,10 @@ case "$sweep" in
     for seed in 1 2; do
       run "ag10-s$seed-default" agglomerate 1e-8 "$seed" 0.15 500 '{}'
       run "ag10-s$seed-rate4" agglomerate 1e-8 "$seed" 0.15 500 '{"loading_rate": 5e-6}'
-      run "ag10-s$seed-dt4" agglomerate 1e-8 "$seed" 0.15 500 '{"dt_safety": 0.075}'
-      run "ag10-s$seed-reference" agglomerate 1e-8 "$seed" 0.15 500 '{"loading_rate": 5e-6, "dt_safety": 0.075}'
-      run "ag10-s$seed-nodamp" agglomerate 1e-8 "$seed" 0.15 500 '{"damping": 0}'
-      run "ag10-s$seed-nodamp-dt4" agglomerate 1e-8 "$seed" 0.15 500 '{"damping": 0, "dt_safety": 0.075}'
+      run "ag10-s$seed-dt4" agglomerate 1e-8 "$seed" 0.15 500 '{}' '{"dt_safety": 0.075}'
+      run "ag10-s$seed-reference" agglomerate 1e-8 "$seed" 0.15 500 '{"loading_rate": 5e-6}' '{"dt_safety": 0.075}'
+      run "ag10-s$seed-nodamp" agglomerate 1e-8 "$seed" 0.15 500 '{}' '{"damping": 0}'
+      run "ag10-s$seed-nodamp-dt4" agglomerate 1e-8 "$seed" 0.15 500 '{}' '{"damping": 0, "dt_safety": 0.075}'
     done ;;
   peak)
     for seed in $(seq 1 12); do run "peak-500-s$seed" agglomerate 1e-7 "$seed" 0.2 500 '{}'; done

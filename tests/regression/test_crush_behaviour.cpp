@@ -117,7 +117,7 @@ TEST(CrushAggregate, Plastic10nmFirstDropNear4To5PercentOverSeeds) {
 // The run's own quasi-static check (mean platen force imbalance up to the strength below
 // numerics.imbalance_max, docs/CRUSHING.md) passes at the default numerics for the 100 nm
 // cases and fails when the loading is 16x faster, where the 1 um agglomerate's strength
-// is biased by inertia (measured 0.44 MPa at the default rate, 0.64 at 4x, 1.73 at 16x).
+// is biased by inertia (measured on the 20000 packing 0.55 MPa at the default rate, 0.78 at 4x, 2.13 at 16x).
 TEST(CrushQuasiStatic, DefaultNumericsAreQuasiStatic) {
   for (auto [state, d] : {std::pair{BondState::Agglomerate, 100e-9}, {BondState::Aggregate, 100e-9}}) {
     const auto r = regression::run("quasi-static check", crush_spec(state, d, 0.1));
@@ -129,7 +129,7 @@ TEST(CrushQuasiStatic, DefaultNumericsAreQuasiStatic) {
 
 TEST(CrushQuasiStatic, FastLoadingIsFlagged) {
   auto spec = crush_spec(BondState::Agglomerate, 1e-6, 0.12);
-  spec.numerics.loading_rate *= 16.0;
+  spec.crush.numerics.loading_rate *= 16.0;
   const auto r = regression::run("quasi-static check, 16x faster", spec);
   std::printf("[measured] mean force imbalance %.4f, inertial number %.3g\n", r.mean_force_imbalance,
               r.inertial_number);
@@ -140,21 +140,34 @@ TEST(CrushQuasiStatic, FastLoadingIsFlagged) {
 // numerics.inertial_number: the loading rate follows the sample's Rumpf strength, so every
 // size is loaded at the same inertial number. Measured (test packing, seed 3, to 0.12,
 // I = 0.003): 10 nm 3972 steps (the default rate takes 20000), 100 nm 14375, 1 um 50079;
-// mean imbalance 0.049, 0.052, 0.114; inertial number at the strength 0.0043-0.0056.
+// mean imbalance 0.049, 0.052, 0.114; inertial number at the strength 0.0039-0.0051.
 TEST(CrushQuasiStatic, InertialNumberLoadingAcrossSizes) {
   const double target = 0.003;
   for (double d : {10e-9, 100e-9, 1e-6}) {
     auto spec = crush_spec(BondState::Agglomerate, d, 0.12);
-    spec.numerics.inertial_number = target;
+    spec.crush.numerics.inertial_number = target;
     const auto r = regression::run("inertial-number loading", spec);
     std::printf("[measured] inertial-number loading, %g m: loading_rate %.3g, steps %lld, mean imbalance %.4f, "
                 "inertial number at the strength %.3g\n",
                 d, r.loading_rate_used, r.steps, r.mean_force_imbalance, r.inertial_number);
     EXPECT_TRUE(r.quasi_static) << d;
-    // At the strength the inertial number is the target times sqrt(rumpf / strength):
-    // agglomerates reach 0.3-0.4 of Rumpf.
+    // Agglomerates reach 0.3-0.4 of Rumpf, so at the strength the inertial number is above
+    // the target (by sqrt(rumpf / strength)).
     EXPECT_GT(r.inertial_number, target);
     EXPECT_LT(r.inertial_number, 3.0 * target);
-    EXPECT_NEAR(r.inertial_number, target * std::sqrt(r.rumpf / r.strength), 1e-9 + 1e-6 * target);
+    // The reported inertial number against one recomputed from what the run measured: the
+    // strain rate actually applied (strain per physical time between the first and the last
+    // curve point), the prepared sample's mean diameter and the mass-scaled density.
+    ASSERT_GE(r.curve.size(), 2u);
+    const auto& first = r.curve.front();
+    const auto& last = r.curve.back();
+    const double rate = (last.strain - first.strain) / (double(last.step - first.step) * r.time_step);
+    double d_sum = 0.0;
+    for (double ri : r.preparation.sample.r) d_sum += 2.0 * ri;
+    const double d_mean = d_sum / double(r.preparation.sample.r.size());
+    const double rho = spec.material.density * spec.numerics.mass_scaling;
+    EXPECT_NEAR(r.inertial_number, rate * d_mean * std::sqrt(rho / r.strength), 1e-6 * r.inertial_number) << d;
+    // ... and the applied rate is the one that puts the Rumpf stress at the target.
+    EXPECT_NEAR(rate * d_mean * std::sqrt(rho / r.rumpf), target, 1e-6 * target) << d;
   }
 }

@@ -1,7 +1,9 @@
 // End to end with real workers running real replicas (500 particles or fewer, stopped at
 // the strength; packings cached once for the whole suite): results, Weibull, kill -9 of a worker, coordinator restart, SIGTERM, and
 // `powdem run`.
+#include <algorithm>
 #include <csignal>
+#include <cstdio>
 #include <thread>
 #include <gtest/gtest.h>
 #include "harness.hpp"
@@ -160,7 +162,7 @@ TEST(EndToEnd, CancelStopsTheComputingWorker) {
   Pool pool;
   pool.add_worker("w");
   json long_job = spec(2);
-  long_job["numerics"]["stop_at_strength"] = false;
+  long_job["crush"]["numerics"]["stop_at_strength"] = false;
   long_job["crush"]["strain_max"] = 0.3;
   const long long job = pool.submit(long_job);
   ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='running'", 1, 60)) << pool.logs();
@@ -186,7 +188,7 @@ TEST(EndToEnd, BadSpecReachingAWorkerIsAFailureWithItsMessage) {
   EXPECT_EQ(w.code, 6) << w.err;
   const std::string error = query_text(pool.co.db, "SELECT error FROM replicas");
   EXPECT_NE(error.find("no-such-sample.xyzr"), std::string::npos) << error;
-  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE strength IS NOT NULL"), 0);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM crush_replicas WHERE strength IS NOT NULL"), 0);
 }
 
 TEST(EndToEnd, NumericalGuardIsAFailureWithItsMessage) {
@@ -197,7 +199,7 @@ TEST(EndToEnd, NumericalGuardIsAFailureWithItsMessage) {
   const long long job = pool.submit(s);
   const Output w = pool.client({"wait", std::to_string(job), "--timeout", "60"});
   EXPECT_EQ(w.code, 6) << w.err;
-  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM replicas WHERE state='failed' AND strength IS NULL"), 2);
+  EXPECT_EQ(query_int(pool.co.db, "SELECT COUNT(*) FROM crush_replicas WHERE state='failed' AND strength IS NULL"), 2);
   EXPECT_EQ(query_int(pool.co.db, "SELECT attempts FROM replicas WHERE idx=0"), 1);  // deterministic: not retried
   const std::string error = query_text(pool.co.db, "SELECT error FROM replicas WHERE idx=0");
   EXPECT_NE(error.find("exceeds the guard"), std::string::npos) << error;
@@ -296,6 +298,23 @@ TEST(EndToEnd, PowdemRunLocalPool) {
   EXPECT_NE(o.out.find("Weibull (n = 3)"), std::string::npos) << o.out;
   EXPECT_EQ(query_int(dir.file("powdem.db"), "SELECT COUNT(*) FROM finished_replicas"), 3);
   EXPECT_NE(read_file(dir.file("powdem-job-1/results.json")).find("\"done\""), std::string::npos);
+  // One non-empty CSV per finished replica, the same text as the database holds.
+  const long long finished = query_int(dir.file("powdem.db"), "SELECT COUNT(*) FROM finished_replicas");
+  std::vector<std::string> files;
+  for (const auto& f : std::filesystem::directory_iterator(dir.file("powdem-job-1/curves")))
+    files.push_back(f.path().filename().string());
+  std::sort(files.begin(), files.end());
+  ASSERT_EQ(static_cast<long long>(files.size()), finished);
+  for (long long i = 0; i < finished; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof name, "replica-%04lld.csv", i);
+    ASSERT_EQ(files[i], name);
+    const std::string csv = read_file(dir.file("powdem-job-1/curves/" + files[i]));
+    EXPECT_EQ(csv.rfind("strain,stress", 0), 0u) << files[i] << ": " << csv.substr(0, 80);
+    EXPECT_GT(std::count(csv.begin(), csv.end(), '\n'), 2) << files[i];
+    EXPECT_EQ(csv, query_text(dir.file("powdem.db"), "SELECT c.csv FROM curves c JOIN replicas r ON r.id = c.replica_id "
+                                                     "WHERE r.idx = " + std::to_string(i)));
+  }
 }
 
 }  // namespace

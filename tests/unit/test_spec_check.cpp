@@ -1,8 +1,18 @@
 // Schema validation of job specs: every example is valid; bad input is refused with the
 // JSON pointer of the field and the rule broken.
 #include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <vector>
 #include <gtest/gtest.h>
 #include "powdem/io/spec.hpp"
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wrestrict"  // GCC 12 false positive inside valijson (see spec_check.cpp)
+#include <valijson/adapters/nlohmann_json_adapter.hpp>
+#include <valijson/schema.hpp>
+#include <valijson/schema_parser.hpp>
+#include <valijson/validator.hpp>
+#pragma GCC diagnostic pop
 
 namespace {
 
@@ -32,6 +42,24 @@ TEST(SpecCheck, EveryExampleIsValid) {
     ++n;
   }
   EXPECT_GE(n, 4);
+}
+
+// schemas/studies: the study specs of `powdem study` (schemas/study.schema.json).
+TEST(SpecCheck, EveryStudyExampleIsValid) {
+  valijson::Schema schema;
+  const json doc = powdem::io::read_json_file(POWDEM_SCHEMA_DIR "/study.schema.json");
+  valijson::adapters::NlohmannJsonAdapter schema_adapter(doc);
+  valijson::SchemaParser(valijson::SchemaParser::kDraft7).populateSchema(schema_adapter, schema);
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(POWDEM_SCHEMA_DIR "/studies")) {
+    if (entry.path().extension() != ".json") continue;
+    SCOPED_TRACE(entry.path().string());
+    const json study = powdem::io::read_json_file(entry.path().string());
+    valijson::adapters::NlohmannJsonAdapter adapter(study);
+    EXPECT_TRUE(valijson::Validator(valijson::Validator::kStrongTypes).validate(schema, adapter, nullptr));
+    ++n;
+  }
+  EXPECT_GE(n, 1);
 }
 
 TEST(SpecCheck, MinimalSpecIsValid) { EXPECT_EQ(refusal(base()), ""); }
@@ -124,15 +152,60 @@ TEST(SpecCheck, MalformedJsonNamesOrigin) {
 }
 
 TEST(SpecCheck, ResultSchema) {
-  const json good = {{"seed", 3}, {"strength", 1.5e6}, {"strain_at_strength", 0.02}, {"behaviour", "agglomerate"},
-                     {"quasi_static", true}, {"relative_density", 0.63}, {"packing", {{"fraction", 0.61}}}};
+  // The common core, then the crush block (required for test crush, refused for others).
+  const json good = {{"test", "crush"}, {"seed", 3}, {"steps", 1000}, {"wall_seconds", 1.5},
+                     {"particle_steps_per_second", 3e5}, {"particles", 500},
+                     {"quasi_static", {{"ok", true}, {"force_imbalance_mean", 0.02}, {"imbalance_max", 0.15}}},
+                     {"guards", {{"max_overlap", 0.05}, {"escaped", 0}}}, {"numerics_used", {{"time_step", 1e-12}}},
+                     {"spec", json::object()}, {"packing", {{"fraction", 0.61}}},
+                     {"crush", {{"strength", 1.5e6}, {"strain_at_strength", 0.02}, {"behaviour", "agglomerate"},
+                                {"relative_density", 0.63}}}};
   EXPECT_EQ(powdem::io::check_result(good), "");
   json bad = good;
-  bad.erase("strength");
-  EXPECT_EQ(powdem::io::check_result(bad), "/strength: required field is missing (required)");
+  bad["crush"].erase("strength");
+  EXPECT_EQ(powdem::io::check_result(bad), "/crush/strength: required field is missing (required)");
   bad = good;
-  bad["strength"] = nullptr;  // a NaN strength serialises as null: never stored as a strength
-  EXPECT_EQ(powdem::io::check_result(bad), "/strength: must be of type number, got null");
+  bad["crush"]["strength"] = nullptr;  // a NaN strength serialises as null: never stored as a strength
+  EXPECT_EQ(powdem::io::check_result(bad), "/crush/strength: must be of type number, got null");
+  bad = good;
+  bad.erase("crush");
+  EXPECT_EQ(powdem::io::check_result(bad), "/crush: required field is missing (required)");
+  bad = good;
+  bad.erase("guards");
+  EXPECT_EQ(powdem::io::check_result(bad), "/guards: required field is missing (required)");
+  bad = good;
+  bad["quasi_static"] = true;  // the version-1 layout
+  EXPECT_EQ(powdem::io::check_result(bad), "/quasi_static: must be of type object, got boolean");
+  bad = good;
+  bad["strength"] = 1.5e6;  // a crush field at the top level
+  EXPECT_NE(powdem::io::check_result(bad).find("/strength: unknown field"), std::string::npos);
+  bad = good;
+  bad["compact"] = json::object();  // an unknown test block
+  EXPECT_NE(powdem::io::check_result(bad).find("/compact: unknown field"), std::string::npos);
+  bad = good;
+  bad["test"] = "compact";
+  EXPECT_NE(powdem::io::check_result(bad), "");
+}
+
+TEST(SpecCheck, ATestBlockIsRefusedForAnotherTest) {
+  // Only "crush" exists, so the rule is checked through the schema text itself: its test
+  // blocks are exactly the test enum, each with an if/then/else on "test".
+  const json schema = json::parse(powdem::io::job_schema_text());
+  const json tests = schema["properties"]["test"]["enum"];
+  ASSERT_EQ(schema["allOf"].size(), tests.size());
+  for (std::size_t i = 0; i < tests.size(); ++i) {
+    const std::string t = tests[i];
+    EXPECT_TRUE(schema["properties"].contains(t)) << t;
+    EXPECT_EQ(schema["allOf"][i]["if"]["properties"]["test"]["const"], t);
+    EXPECT_EQ(schema["allOf"][i]["else"]["not"]["required"][0], t);
+  }
+  const json result = json::parse(powdem::io::result_schema_text());
+  EXPECT_EQ(result["properties"]["test"]["enum"], tests);
+  for (std::size_t i = 0; i < tests.size(); ++i) {
+    const std::string t = tests[i];
+    EXPECT_TRUE(result["properties"].contains(t)) << t;
+    EXPECT_EQ(result["allOf"][i]["then"]["required"][0], t);
+  }
 }
 
 }  // namespace
@@ -152,5 +225,27 @@ TEST(SpecCheck, ValidateFillsSchemaDefaultsButNotPresetValues) {
   EXPECT_FALSE(normal.contains("name"));
   EXPECT_EQ(powdem::io::validate_job_spec(normal), normal);
   EXPECT_THROW(powdem::io::validate_job_spec({{"test", "crush"}}), SpecError);
+}
+}  // namespace
+
+namespace {
+void leaf_fields(const json& props, const std::string& prefix, std::vector<std::string>& out) {
+  for (const auto& [key, p] : props.items()) {
+    if (p.value("type", "") == "object" && p.contains("properties")) leaf_fields(p["properties"], prefix + key + ".", out);
+    else out.push_back(prefix + key);
+  }
+}
+
+// docs/SERVICE.md's field table lists every field of the job schema (it once lacked
+// numerics.inertial_number).
+TEST(SpecCheck, ServiceDocListsEveryField) {
+  std::ifstream in(POWDEM_SCHEMA_DIR "/../docs/SERVICE.md");
+  ASSERT_TRUE(in);
+  const std::string doc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::string> fields;
+  const json schema = json::parse(powdem::io::job_schema_text());
+  leaf_fields(schema["properties"], "", fields);
+  EXPECT_GE(fields.size(), 30u);
+  for (const auto& f : fields) EXPECT_NE(doc.find("| `" + f + "` |"), std::string::npos) << f;
 }
 }  // namespace
