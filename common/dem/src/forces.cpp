@@ -114,6 +114,8 @@ struct PairKernel {
   std::uint8_t* __restrict touching;
   PairHistory* history;
   double h_dt;
+  Vec3 strain_rate;        // periodic cells: the affine field's gradient (diagonal)
+  bool affine;             // strain_rate != 0
 
   // Pair k: its result (force on i, torques on i and j) and history; false if not touching.
   [[gnu::always_inline]] bool operator()(std::size_t k, ThreadResults& my, Vec3& Fi, Vec3& Ti, Vec3& Tj) const {
@@ -141,6 +143,9 @@ struct PairKernel {
     my.worst.offer((state == BridgeState::None ? g.h : (Bond ? history->ref_distance[k] - g.d : g.h)) / std::min(ri, rj), k);
     // Relative velocity of i's contact point with respect to j's.
     Vec3 vrel = V[i] - V[j];
+    // The cell's affine field u = D x moves i relative to j at D (x_i - x_j) = -D dx.
+    if constexpr (Per)
+      if (affine) vrel -= strain_rate.cwiseProduct(dx);
     if constexpr (Rot) vrel += (arm_i * W[i] + arm_j * W[j]).cross(g.n);
     g.vn = vrel.dot(g.n);
     g.vt = vrel - g.vn * g.n;
@@ -331,6 +336,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   std::vector<ThreadResults> results(static_cast<std::size_t>(nth));
   std::vector<double> drift_max(static_cast<std::size_t>(nth), 0.0);
   SpinBarrier barrier(nth);
+  const double rebuild_limit = rebuild_d2();
   bool rebuilt = false;
   std::exception_ptr error;
 
@@ -360,9 +366,10 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
         time += dt;
       }
       barrier.wait();
-      // A rebuild when some particle moved more than half the skin since the last one:
+      // A rebuild when some particle moved more than half the skin (less under cell strain:
+      // rebuild_d2) relative to the cell map since the last one:
       // every thread reads the same maxima, so all take the same branch.
-      const bool rebuild = *std::max_element(drift_max.begin(), drift_max.end()) > 0.25 * skin * skin;
+      const bool rebuild = *std::max_element(drift_max.begin(), drift_max.end()) > rebuild_limit;
       if (rebuild || repartition) {
         if (rebuild) {
           if (tid == 0) {
@@ -390,7 +397,8 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
           {c.bridge, c.pair_normal, c.pair_tangential, c.damping},
           &domain, p.x.data(), p.v.data(), p.w.data(), p.r.data(),
           pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
-          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), &history, h_dt};
+          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), &history, h_dt,
+          strain_rate, strain_rate != Vec3::Zero()};
       const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), pairs.torque_on_i.data(),
                             pairs.torque_on_j.data(), pairs.touching.data()};
       if (!tp.boundary.empty()) {

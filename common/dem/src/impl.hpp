@@ -102,7 +102,13 @@ struct System::Impl {
   ThreadTuner tuner;
   int last_threads = 1;
 
-  std::vector<Vec3> x_at_build;          // positions at the last neighbour build
+  std::vector<Vec3> x_at_build;          // positions at the last neighbour build, mapped by set_box
+  double r_max_at_build = 0.0;           // largest radius at the last build (its cut-off 2 r_max + skin)
+  Vec3 scale_since_build = Vec3::Ones(); // cell stretch per periodic axis since the last build
+  Vec3 strain_rate = Vec3::Zero();       // the cell's deformation rate (set_strain_rate)
+  // Squared displacement (relative to the cell's affine motion) beyond which a particle
+  // triggers a rebuild: (skin/2)^2 without cell strain since the build, less with it.
+  double rebuild_d2() const;
   std::vector<BreakEvent> breaks;
   std::vector<std::uint8_t> frozen;      // left the domain and frozen (Guards::freeze_escaped)
   std::vector<std::uint32_t> escaped;    // the frozen ones, in order

@@ -28,6 +28,7 @@ void System::Impl::build_begin(int threads) {
   double r_max = 0.0;
   for (double r : particles.r) r_max = std::max(r_max, r);
   const double cut = 2.0 * r_max + skin;
+  r_max_at_build = r_max;
 
   Grid& g = scratch.grid;
   g = Grid{};
@@ -172,6 +173,7 @@ void System::Impl::build_end() {
   partition.valid = false;
   pair_constants();
   x_at_build = particles.x;
+  scale_since_build = Vec3::Ones();
   need_build = false;
   ++rebuilds;
 }

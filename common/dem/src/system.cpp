@@ -199,7 +199,7 @@ void System::set_position(std::size_t i, const Vec3& x) {
   auto& s = *impl_;
   check_settable(s, i);
   s.particles.x[i] = x;
-  if (!s.need_build && (x - s.x_at_build[i]).squaredNorm() > 0.25 * s.skin * s.skin) s.need_build = true;
+  if (!s.need_build && (x - s.x_at_build[i]).squaredNorm() > s.rebuild_d2()) s.need_build = true;
 }
 void System::set_velocity(std::size_t i, const Vec3& v) {
   check_settable(*impl_, i);
@@ -224,13 +224,44 @@ int System::threads_last_step() const { return impl_->last_threads; }
 void System::set_box(const Vec3& lo, const Vec3& hi) {
   auto& s = *impl_;
   const Vec3 L0 = s.domain.lengths(), L1 = hi - lo;
-  for (auto& x : s.particles.x)
-    for (int k = 0; k < 3; ++k)
-      if (s.domain.periodic[k]) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * (L1[k] / L0[k]);
+  const bool mapped_build = s.x_at_build.size() == s.particles.size();
+  for (int k = 0; k < 3; ++k) {
+    if (!s.domain.periodic[k]) continue;
+    const double f = L1[k] / L0[k];
+    for (auto& x : s.particles.x) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * f;
+    if (mapped_build)
+      for (auto& x : s.x_at_build) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * f;
+    s.scale_since_build[k] *= f;
+  }
   for (int k = 0; k < 3; ++k) {
     s.domain.lo[k] = lo[k];
     s.domain.hi[k] = hi[k];
   }
+}
+
+void System::set_strain_rate(const Vec3& rate) {
+  auto& s = *impl_;
+  for (int k = 0; k < 3; ++k) {
+    if (!std::isfinite(rate[k])) throw std::invalid_argument("strain rate must be finite");
+    if (rate[k] != 0.0 && !s.domain.periodic[k])
+      throw std::invalid_argument("strain rate on a non-periodic axis " + std::to_string(k));
+  }
+  s.strain_rate = rate;
+}
+const Vec3& System::strain_rate() const { return impl_->strain_rate; }
+
+// A pair left out of the list at the build was farther than r_i + r_j + skin apart. Since
+// then the cell map has scaled its separation by at least a = min(1, stretch per axis) and
+// each particle has moved by at most m relative to the map, so it is still apart while
+// a (2 r_max + skin) - 2 m > 2 r_max, i.e. m < (skin - (1 - a)(2 r_max + skin)) / 2. Without
+// strain (a = 1) that is the usual half skin, bit for bit.
+double System::Impl::rebuild_d2() const {
+  double a = 1.0;
+  for (int k = 0; k < 3; ++k)
+    if (domain.periodic[k]) a = std::min(a, scale_since_build[k]);
+  if (a == 1.0) return 0.25 * skin * skin;
+  const double margin = skin - (1.0 - a) * (2.0 * r_max_at_build + skin);
+  return margin > 0.0 ? 0.25 * margin * margin : -1.0;  // -1: rebuild at the next step
 }
 
 long long System::step_count() const { return impl_->step_count; }

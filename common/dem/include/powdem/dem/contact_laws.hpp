@@ -1,5 +1,5 @@
 #pragma once
-// Contact laws of ../shared/MODEL.md as small value types, each with one pure function:
+// Contact laws of docs/MODEL.md as small value types, each with one pure function:
 // geometry and its own history in, an explicit result out (no shared scratch area).
 // Compression positive for normal forces; SI units; equation numbers are the paper's
 // (Balakrishnan et al., Acta Mater. 58 (2010) 802).

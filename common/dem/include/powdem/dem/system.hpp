@@ -134,8 +134,20 @@ class System {
   int threads_last_step() const;   // threads the last step() ran with
 
   // Periodic cells: change the lengths, mapping positions affinely about the lower corner
-  // (imposed homogeneous strain).
+  // (imposed homogeneous strain). The positions at the last neighbour build are mapped
+  // with them, so the rebuild check sees the displacements relative to the cell's affine
+  // motion and accounts for the strain since the build separately.
   void set_box(const Vec3& lo, const Vec3& hi);
+  // Homogeneous deformation rate of the periodic cell, diagonal (1/s), used from the next
+  // force evaluation until changed; default zero. The particle velocities are then the
+  // velocities relative to the cell's affine field u(x) = rate .* x (set_box maps the
+  // positions, the drift adds v dt), so the pair kernel adds the affine part to the
+  // relative velocity of each pair: v_rel = v_i - v_j - rate .* r_ij, with r_ij the
+  // minimum-image vector from i to j (normal damping, Mindlin increment, bridge shear). A
+  // pair that keeps its shape while the cell strains around it then sees no relative
+  // velocity. Only periodic axes may strain (std::invalid_argument otherwise).
+  void set_strain_rate(const Vec3& rate);
+  const Vec3& strain_rate() const;
 
   long long step_count() const;
   double time() const;
