@@ -1,7 +1,11 @@
 #pragma once
 // Private state of System, shared by the engine's translation units.
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <vector>
 #include "pair_history.hpp"
+#include "threads.hpp"
 #include "powdem/dem/contact_model.hpp"
 #include "powdem/dem/system.hpp"
 
@@ -15,8 +19,9 @@ struct PairList {
   // damping coefficient 2 beta sqrt(m* k_N) (saves divisions and a square root per pair
   // and step).
   std::vector<double> R_star, inv_R_star, m_star, bridge_damping;
-  // Results of the last force pass: force on i (on j: minus it), torques on i and on j.
-  // Valid only where `touching` is set: other slots are stale.
+  // Results of the last force pass: force on i (on j: minus it), torques on i and on j
+  // (torques: boundary pairs of the thread partition only). Valid only where `touching` is
+  // set: other slots are stale.
   std::vector<Vec3> force_on_i, torque_on_i, torque_on_j;
   std::vector<std::uint8_t> touching;  // in contact (or bonded) at the last step
 
@@ -24,10 +29,43 @@ struct PairList {
   std::uint64_t key(std::size_t k) const { return (std::uint64_t(i[k]) << 32) | j[k]; }
 };
 
-// Per particle, its pairs in pair order: entries start[p] .. start[p + 1] - 1, each
-// 2k (the particle is i of pair k) or 2k + 1 (it is j).
-struct PairsOfParticle {
-  std::vector<std::uint32_t> start, entry;
+// How the force pass shares the work among threads (forces.cpp): thread t owns the
+// particles [particle_begin[t], particle_begin[t + 1]) and the pairs whose i is one of them,
+// [pair_begin[t], pair_begin[t + 1]). Boundary pairs (j beyond the owner's range) are
+// computed first into their slots; in_start/in_pair list, per particle, the boundary pairs
+// it is j of, in pair order. Rebuilt after each neighbour build or thread-count change.
+struct ThreadPartition {
+  int threads = 0;
+  bool valid = false;
+  std::vector<std::uint32_t> particle_begin;
+  std::vector<std::size_t> pair_begin;
+  std::vector<std::uint32_t> boundary;
+  std::vector<std::uint8_t> is_boundary;
+  std::vector<std::uint32_t> in_start, in_pair;
+};
+
+// Cell grid of a neighbour build.
+struct Grid {
+  Vec3 lo = Vec3::Zero();
+  std::array<int, 3> n{1, 1, 1};
+  Vec3 size = Vec3::Zero();  // cell edge per axis
+  int index(const Vec3& x, const std::array<bool, 3>& per) const {
+    std::array<int, 3> c{};
+    for (int k = 0; k < 3; ++k) {
+      int ck = int(std::floor((x[k] - lo[k]) / size[k]));
+      if (per[k]) ck = ((ck % n[k]) + n[k]) % n[k];
+      c[k] = std::clamp(ck, 0, n[k] - 1);
+    }
+    return (c[2] * n[1] + c[1]) * n[0] + c[0];
+  }
+};
+
+// Scratch of a neighbour build, shared by its serial and parallel parts.
+struct NeighbourScratch {
+  Grid grid;
+  std::vector<int> cell_of, start;
+  std::vector<std::uint32_t> sorted;
+  std::vector<std::vector<std::uint64_t>> local;  // candidate keys per thread chunk
 };
 
 // One platen's contacts, per particle: Mindlin history and the last results.
@@ -35,6 +73,8 @@ struct PlatenContacts {
   std::vector<Vec3> tangential, force, torque;
   std::vector<std::uint8_t> touching;
 };
+
+enum class PassMode { Evaluate, Step };
 
 struct System::Impl {
   Particles particles;
@@ -58,21 +98,38 @@ struct System::Impl {
 
   PairList pairs;
   PairHistory history;
-  PairsOfParticle pairs_of;
+  ThreadPartition partition;
+  ThreadTuner tuner;
+  int last_threads = 1;
 
-  std::vector<Vec3> x_at_build;          // positions at the last neighbour build
+  std::vector<Vec3> x_at_build;          // positions at the last neighbour build, mapped by set_box
+  double r_max_at_build = 0.0;           // largest radius at the last build (its cut-off 2 r_max + skin)
+  Vec3 scale_since_build = Vec3::Ones(); // cell stretch per periodic axis since the last build
+  Vec3 strain_rate = Vec3::Zero();       // the cell's deformation rate (set_strain_rate)
+  // Squared displacement (relative to the cell's affine motion) beyond which a particle
+  // triggers a rebuild: (skin/2)^2 without cell strain since the build, less with it.
+  double rebuild_d2() const;
   std::vector<BreakEvent> breaks;
   std::vector<std::uint8_t> frozen;      // left the domain and frozen (Guards::freeze_escaped)
   std::vector<std::uint32_t> escaped;    // the frozen ones, in order
 
-  void build();                    // neighbour.cpp
-  void build_pairs_of();
+  NeighbourScratch scratch;
+
+  // neighbour.cpp: build() = build_begin (serial), build_candidates (per thread chunk),
+  // build_end (serial); the parts can run inside a parallel region.
+  void build();
+  void build_begin(int threads);
+  void build_candidates(int tid, int nt);
+  void build_end();
   void pair_constants();
-  void forces();                   // forces.cpp (dispatch to the compiled kernels)
+  // forces.cpp: one parallel region. Step: first kick and drift, a neighbour rebuild if
+  // needed, then (both modes) pair and platen forces, per-particle sums, guards, and for a
+  // step the second kick. Returns whether it rebuilt the neighbour list.
+  bool pass(PassMode mode, int threads);
   template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
-  void pair_forces();
-  void platen_forces();
-  void gather(bool kick);
+  bool force_pass(PassMode mode, int threads);
+  void partition_threads(int threads);
+  void finish_particles(std::size_t first_bad, int leaving);  // system.cpp: escapes, guard errors
 };
 
 }  // namespace powdem::dem

@@ -1,17 +1,26 @@
 // Velocity Verlet (kick-drift-kick) for translation and rotation of spheres, the numerical
 // guards, and the System's observers.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <omp.h>
 #include "impl.hpp"
 
 namespace powdem::dem {
+
+namespace {
+ThreadPolicy default_thread_policy;
+}  // namespace
+
+void set_default_thread_policy(const ThreadPolicy& policy) { default_thread_policy = policy; }
 
 System::System(Particles particles, Domain domain, Material material, Physics physics, double skin,
                Guards guards)
     : impl_(std::make_unique<Impl>()) {
   auto& s = *impl_;
+  s.tuner.adaptive = default_thread_policy.adaptive;
   s.particles = std::move(particles);
   s.domain = domain;
   s.material = material;
@@ -108,95 +117,34 @@ void System::step() {
   auto& s = *impl_;
   flush_denormals();
   if (!(s.dt > 0.0)) throw std::logic_error("time step not set");
-  const std::size_t N = s.particles.size();
+  const int max_threads = omp_get_max_threads();
   if (s.need_build) {  // forces at the initial state; histories do not advance
     s.build();
     s.history_dt = 0.0;
-    s.forces();
-    s.gather(false);
+    s.pass(PassMode::Evaluate, max_threads);
   }
   s.history_dt = s.dt;
-  const double dt = s.dt, half = 0.5 * dt;
-  const bool rot = s.physics.rotation;
-  Particles& p = s.particles;
-  double max_d2 = 0.0;
-#pragma omp parallel reduction(max : max_d2)
-  {
-    flush_denormals();
-#pragma omp for schedule(static)
-    for (std::size_t i = 0; i < N; ++i) {
-      p.v[i] += half * p.inv_m[i] * p.f[i];
-      if (rot) p.w[i] += half * p.inv_I[i] * p.t[i];
-      p.x[i] += dt * p.v[i];
-      max_d2 = std::max(max_d2, (p.x[i] - s.x_at_build[i]).squaredNorm());
-    }
-  }
-  for (auto& pl : s.platens) pl.point += dt * pl.velocity;
-  ++s.step_count;
-  s.time += dt;
-  if (max_d2 > 0.25 * s.skin * s.skin) s.build();
-  s.forces();
-
-  s.gather(true);
+  // One parallel region: first kick, drift, rebuild if needed, forces, second kick. The
+  // thread count may be below the allowed maximum when that is measured faster (results
+  // are bitwise the same for every count; threads.hpp).
+  const int threads = s.tuner.choose(max_threads);
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool rebuilt = s.pass(PassMode::Step, threads);
+  s.tuner.record(threads, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), rebuilt);
+  s.last_threads = threads;
 }
 
 namespace {
 double probe_of(const Particles& p, std::size_t i) { return p.x[i].sum() + p.v[i].sum() + p.w[i].sum(); }
 }  // namespace
 
-// Per-particle sums in pair order (deterministic), optional second kick, guards.
-void System::Impl::gather(bool kick) {
+// After the force pass: freeze the particles that left the domain slowly, or stop the run
+// on the first (lowest index) particle with a non-finite state or a fast escape.
+void System::Impl::finish_particles(std::size_t first_bad, int leaving) {
   auto& s = *this;
   Particles& p = particles;
   const std::size_t N = p.size();
-  const double half = 0.5 * dt;
-  const bool rot = physics.rotation;
-  const auto nplat = s.platens.size();
-  std::size_t first_bad = std::numeric_limits<std::size_t>::max();
-  const bool check_dom = s.guards.check_domain;
   const bool freeze = s.guards.freeze_escaped;
-  // (escape_speed_limit x wave speed)^2 = limit^2 E V / m: compared per particle.
-  const double esc2 = s.guards.escape_speed_limit * s.guards.escape_speed_limit * s.material.E * 4.0 / 3.0 * dem::pi;
-  int leaving = 0;
-#pragma omp parallel reduction(min : first_bad) reduction(+ : leaving)
-  {
-  flush_denormals();
-#pragma omp for schedule(static)
-  for (std::size_t i = 0; i < N; ++i) {
-    Vec3 F = Vec3::Zero(), T = Vec3::Zero();
-    for (std::uint32_t e = s.pairs_of.start[i]; e < s.pairs_of.start[i + 1]; ++e) {
-      const std::uint32_t code = s.pairs_of.entry[e];
-      const std::uint32_t k = code >> 1;
-      if (!s.pairs.touching[k]) continue;  // not in contact: its force slot is stale
-      if (code & 1u) {
-        F -= s.pairs.force_on_i[k];
-        if (rot) T += s.pairs.torque_on_j[k];
-      } else {
-        F += s.pairs.force_on_i[k];
-        if (rot) T += s.pairs.torque_on_i[k];
-      }
-    }
-    for (std::size_t q = 0; q < nplat; ++q) {
-      if (!s.platen_contacts[q].touching[i]) continue;
-      F += s.platen_contacts[q].force[i];
-      T += s.platen_contacts[q].torque[i];
-    }
-    p.f[i] = F;
-    if (kick) p.v[i] += half * p.inv_m[i] * F;
-    if (rot) {
-      p.t[i] = T;
-      if (kick) p.w[i] += half * p.inv_I[i] * T;
-    }
-    const double probe = p.x[i].sum() + p.v[i].sum() + p.w[i].sum();
-    if (!std::isfinite(probe)) {
-      first_bad = std::min(first_bad, i);
-    } else if (check_dom && !s.frozen[i] && !s.domain.inside(p.x[i])) {
-      const double r3 = p.r[i] * p.r[i] * p.r[i];
-      if (freeze && p.v[i].squaredNorm() * p.m[i] < esc2 * r3) ++leaving;
-      else first_bad = std::min(first_bad, i);
-    }
-  }
-  }
   if (leaving > 0 && first_bad == std::numeric_limits<std::size_t>::max()) {
     // Serial and in index order: deterministic whatever the thread count.
     for (std::size_t i = 0; i < N; ++i) {
@@ -231,8 +179,7 @@ void System::evaluate() {
   auto& s = *impl_;
   if (s.need_build) s.build();
   s.history_dt = s.dt;
-  s.forces();
-  s.gather(false);
+  s.pass(PassMode::Evaluate, omp_get_max_threads());
 }
 
 void System::run(long long steps) {
@@ -252,7 +199,7 @@ void System::set_position(std::size_t i, const Vec3& x) {
   auto& s = *impl_;
   check_settable(s, i);
   s.particles.x[i] = x;
-  if (!s.need_build && (x - s.x_at_build[i]).squaredNorm() > 0.25 * s.skin * s.skin) s.need_build = true;
+  if (!s.need_build && (x - s.x_at_build[i]).squaredNorm() > s.rebuild_d2()) s.need_build = true;
 }
 void System::set_velocity(std::size_t i, const Vec3& v) {
   check_settable(*impl_, i);
@@ -271,17 +218,50 @@ void System::set_material(const Material& m) {
   impl_->pair_constants();  // bridge damping depends on the material
 }
 Guards& System::guards() { return impl_->guards; }
+void System::set_thread_policy(const ThreadPolicy& policy) { impl_->tuner.adaptive = policy.adaptive; }
+int System::threads_last_step() const { return impl_->last_threads; }
 
 void System::set_box(const Vec3& lo, const Vec3& hi) {
   auto& s = *impl_;
   const Vec3 L0 = s.domain.lengths(), L1 = hi - lo;
-  for (auto& x : s.particles.x)
-    for (int k = 0; k < 3; ++k)
-      if (s.domain.periodic[k]) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * (L1[k] / L0[k]);
+  const bool mapped_build = s.x_at_build.size() == s.particles.size();
+  for (int k = 0; k < 3; ++k) {
+    if (!s.domain.periodic[k]) continue;
+    const double f = L1[k] / L0[k];
+    for (auto& x : s.particles.x) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * f;
+    if (mapped_build)
+      for (auto& x : s.x_at_build) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * f;
+    s.scale_since_build[k] *= f;
+  }
   for (int k = 0; k < 3; ++k) {
     s.domain.lo[k] = lo[k];
     s.domain.hi[k] = hi[k];
   }
+}
+
+void System::set_strain_rate(const Vec3& rate) {
+  auto& s = *impl_;
+  for (int k = 0; k < 3; ++k) {
+    if (!std::isfinite(rate[k])) throw std::invalid_argument("strain rate must be finite");
+    if (rate[k] != 0.0 && !s.domain.periodic[k])
+      throw std::invalid_argument("strain rate on a non-periodic axis " + std::to_string(k));
+  }
+  s.strain_rate = rate;
+}
+const Vec3& System::strain_rate() const { return impl_->strain_rate; }
+
+// A pair left out of the list at the build was farther than r_i + r_j + skin apart. Since
+// then the cell map has scaled its separation by at least a = min(1, stretch per axis) and
+// each particle has moved by at most m relative to the map, so it is still apart while
+// a (2 r_max + skin) - 2 m > 2 r_max, i.e. m < (skin - (1 - a)(2 r_max + skin)) / 2. Without
+// strain (a = 1) that is the usual half skin, bit for bit.
+double System::Impl::rebuild_d2() const {
+  double a = 1.0;
+  for (int k = 0; k < 3; ++k)
+    if (domain.periodic[k]) a = std::min(a, scale_since_build[k]);
+  if (a == 1.0) return 0.25 * skin * skin;
+  const double margin = skin - (1.0 - a) * (2.0 * r_max_at_build + skin);
+  return margin > 0.0 ? 0.25 * margin * margin : -1.0;  // -1: rebuild at the next step
 }
 
 long long System::step_count() const { return impl_->step_count; }
