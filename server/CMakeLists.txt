@@ -1,6 +1,7 @@
 # server: powdemd, the coordinator. It never runs the engine: it links the engine-free
 # powdem_io (spec and result validation), never powdem_runner, the scenes or OpenMP.
-add_library(powdem_server STATIC src/sqlite.cpp src/store.cpp src/broker.cpp src/requests.cpp)
+add_library(powdem_server STATIC src/sqlite.cpp src/store.cpp src/broker.cpp src/requests.cpp
+  src/coordinator_lock.cpp)
 target_include_directories(powdem_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(powdem_server
   PUBLIC powdem_proto powdem_io powdem_analysis SQLite::SQLite3 spdlog::spdlog powdem_options

@@ -1,8 +1,11 @@
 // powdemd: the coordinator. Exit codes: 0 clean stop, 1 runtime error, 2 bad arguments or
-// a refused configuration (public address without CURVE keys).
+// a refused configuration (public address without CURVE keys, a database another
+// coordinator holds).
+#include <optional>
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 #include "broker.hpp"
+#include "coordinator_lock.hpp"
 #include "powdem/daemon/daemon.hpp"
 
 int main(int argc, char** argv) {
@@ -50,6 +53,14 @@ int main(int argc, char** argv) {
       for (const auto& [key, role] : roles) (role == proto::kRoleClient ? n_client : role == proto::kRoleWorker ? n_worker : n_any)++;
       spdlog::info("CURVE on: {} client keys, {} worker keys, {} keys in both roles", n_client, n_worker, n_any);
       zap = std::make_unique<proto::ZapHandler>(context, std::move(roles));
+    }
+    // One coordinator per database, held until exit (server/src/coordinator_lock.hpp).
+    std::optional<server::CoordinatorLock> lock;
+    try {
+      lock.emplace(db);
+    } catch (const server::LockRefused& e) {
+      spdlog::error("powdemd: refusing to start: {}", e.what());
+      return daemon::kExitUsage;
     }
     server::Store store(db);
     if (const int n = store.requeue_running(server::wall_clock()); n > 0)

@@ -11,7 +11,8 @@ target_link_libraries(powdem_service_harness PUBLIC powdem_proto SQLite::SQLite3
   PRIVATE powdem_warnings)
 add_dependencies(powdem_service_harness powdemd powdem powdem-worker)
 
-add_executable(test_service_protocol test_protocol.cpp test_client.cpp test_broker_clock.cpp test_store.cpp)
+add_executable(test_service_protocol test_protocol.cpp test_client.cpp test_broker_clock.cpp test_store.cpp
+  test_single_coordinator.cpp)
 target_link_libraries(test_service_protocol PRIVATE powdem_service_harness powdem_server GTest::gtest_main Threads::Threads
   powdem_options powdem_warnings)
 gtest_discover_tests(test_service_protocol PROPERTIES LABELS service TIMEOUT 120)
