@@ -1,5 +1,7 @@
 #include "db_read.hpp"
 
+#include <algorithm>
+
 #include <filesystem>
 #include <sqlite3.h>
 #include "client.hpp"
@@ -31,6 +33,10 @@ class Statement {
   ~Statement() { sqlite3_finalize(stmt_); }
   Statement& bind(int i, long long v) {
     sqlite3_bind_int64(stmt_, i, v);
+    return *this;
+  }
+  Statement& bind(int i, const std::string& v) {
+    sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
     return *this;
   }
   bool step() {
@@ -100,6 +106,40 @@ DbReader::DbReader(const std::string& path) : path_(path) {
 }
 
 DbReader::~DbReader() { sqlite3_close(db_); }
+
+bool DbReader::has_studies() {
+  Statement s(db_, "SELECT 1 FROM sqlite_master WHERE type='table' AND name='study_points'");
+  return s.step();
+}
+
+json DbReader::study(const std::string& id_or_name) {
+  if (!has_studies()) return nullptr;
+  const bool by_id = !id_or_name.empty() && id_or_name.size() < 19 &&
+                     std::all_of(id_or_name.begin(), id_or_name.end(), [](char c) { return c >= '0' && c <= '9'; });
+  Statement s(db_, by_id ? "SELECT id, name FROM studies WHERE id = ?"
+                         : "SELECT id, name FROM studies WHERE name = ? ORDER BY id DESC LIMIT 1");  // the latest
+  if (by_id) s.bind(1, std::stoll(id_or_name));
+  else s.bind(1, id_or_name);
+  if (!s.step()) return nullptr;
+  const long long id = s.value(0).get<long long>();
+  json record = {{"study", id}, {"name", s.value(1)}, {"points", json::array()}};
+  Statement p(db_, "SELECT job_id, swept FROM study_points WHERE study_id = ? ORDER BY point");
+  p.bind(1, id);
+  while (p.step()) record["points"].push_back({{"job", p.value(0)}, {"values", parse_or_null(p.value(1))}});
+  return record;
+}
+
+json DbReader::studies() {
+  json out = json::array();
+  if (!has_studies()) return out;
+  Statement s(db_,
+              "SELECT st.id AS study, st.name, st.submitted_at, COUNT(p.point) AS points, "
+              "COALESCE(SUM(j.state IN ('done','failed','cancelled')), 0) AS jobs_ended FROM studies st "
+              "LEFT JOIN study_points p ON p.study_id = st.id LEFT JOIN jobs j ON j.id = p.job_id "
+              "GROUP BY st.id ORDER BY st.id");
+  while (s.step()) out.push_back(s.row());
+  return out;
+}
 
 std::vector<long long> DbReader::job_ids() {
   Statement s(db_, "SELECT job_id FROM job_summary ORDER BY job_id");

@@ -3,7 +3,7 @@
 // Opened with SQLITE_OPEN_READONLY on a file:...?mode=ro URI, so it is safe while a
 // coordinator writes the file in WAL mode. Only the documented views and columns are read
 // (docs/DATABASE.md): job_summary, finished_replicas, failed_replicas, jobs.spec,
-// replicas.{id, job_id, idx, state, error, result}, curves.csv.
+// replicas.{id, job_id, idx, state, error, result}, curves.csv, studies, study_points.
 #include <string>
 #include <vector>
 #include <nlohmann/json.hpp>
@@ -32,8 +32,15 @@ class DbReader {
   nlohmann::json replicas(long long job);
   // [{index, csv}] of the job's stored curves.
   nlohmann::json curves(long long job);
+  // A study stored by a coordinator (`powdem study submit`; tables studies, study_points,
+  // docs/DATABASE.md) by id (digits) or name (the latest of that name), as a record
+  // {study, name, points: [{job, values}]}; null if absent (or a database without the tables).
+  nlohmann::json study(const std::string& id_or_name);
+  // [{study, name, submitted_at, points, jobs_ended}].
+  nlohmann::json studies();
 
  private:
+  bool has_studies();
   std::string path_;
   sqlite3* db_ = nullptr;
 };

@@ -6,6 +6,7 @@
 #include "powdem/proto/envelope.hpp"
 #include "report.hpp"
 #include "report_data.hpp"
+#include "study.hpp"
 
 namespace {
 // The last word on any error: never throws (an error text may hold any bytes of a bad input
@@ -84,6 +85,15 @@ int main(int argc, char** argv) {
   for (auto* sc : {results, weibull, curves}) sc->add_option("--db", db_file, "read this database file directly (read-only)");
   ReportCli report_cli;
   add_report_commands(app, report_cli);
+  // The coordinator's side of studies (docs/SERVICE.md, Studies), added to the `study`
+  // command that report_cli.cpp defines: submit, list, and status without --db.
+  auto* study_cmd = app.get_subcommand("study");
+  std::string study_file;
+  auto* study_submit = study_cmd->add_subcommand("submit", "submit a study to the coordinator: one job per point");
+  study_submit->add_option("STUDY", study_file, "study file (JSON, schemas/study.schema.json)")->required();
+  auto* study_list = study_cmd->add_subcommand("list", "studies of the coordinator (or of a database file: --db)");
+  std::string study_db;
+  study_list->add_option("--db", study_db, "read this database file directly (read-only)");
   auto* keygen = app.add_subcommand("keygen", "generate a CURVE key pair NAME.key / NAME.pub");
   keygen->add_option("NAME", out_dir, "path without extension")->required();
   bool keygen_force = false;
@@ -98,6 +108,14 @@ int main(int argc, char** argv) {
     const std::string name = app.get_subcommands().front()->get_name();
     if (name == "keygen") return cmd_keygen(out_dir, keygen_force);
     if (name == "run") return cmd_run(run);
+    if (name == "study" && (study_submit->parsed() || (study_list->parsed() && study_db.empty()) ||
+                            (report_cli.study_status->parsed() && report_cli.study_status->get_option("--db")->count() == 0))) {
+      Connection c(co);
+      if (study_submit->parsed()) return cmd_study_submit(c, study_file, json_out);
+      if (study_list->parsed()) return cmd_study_list(&c, {}, json_out);
+      return cmd_study_status(c, report_cli.study_id, json_out);
+    }
+    if (name == "study" && study_list->parsed()) return cmd_study_list(nullptr, study_db, json_out);
     if (name == "report" || name == "study") return run_report_command(name, report_cli, json_out);
     if (!db_file.empty()) return cmd_db_query(name, db_file, job, out_dir, json_out);
     if (name == "sim") return cmd_sim(spec_file, out_dir, sample, threads, replica);

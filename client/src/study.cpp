@@ -15,6 +15,7 @@
 #include <valijson/validation_results.hpp>
 #include <valijson/validator.hpp>
 #include "client.hpp"
+#include "db_read.hpp"
 #include "powdem/analysis/weibull_scaling.hpp"
 #include "powdem/io/spec.hpp"
 #include "report_data.hpp"
@@ -91,6 +92,13 @@ json read_records(const std::string& db_file) {
   }
 }
 
+// A study of the database's own tables (`powdem study submit`), as a record: {study, name,
+// points: [{job, values}]}; null if the file has no such study (or no studies table).
+json table_record(const std::string& db_file, const std::string& id_or_name) {
+  if (!fs::exists(db_file)) return nullptr;
+  DbReader db(db_file);
+  return db.study(id_or_name);
+}
 void write_records(const std::string& db_file, const json& records) {
   const std::string path = study_record_path(db_file), tmp = path + ".tmp";
   {
@@ -156,21 +164,37 @@ json find_study_record(const std::string& db_file, const std::string& id_or_file
   const json* found = nullptr;
   for (const auto& r : records["studies"])
     if (std::to_string(r["study"].get<long long>()) == id_or_file || r["name"] == name) found = &r;  // the latest
-  if (!found) throw ClientError(kNotFound, "no study '" + id_or_file + "' in " + study_record_path(db_file));
-  return *found;
+  if (found) return *found;
+  // Then the studies a coordinator stored in the database itself (`powdem study submit`).
+  if (json t = table_record(db_file, name); !t.is_null()) return t;
+  throw ClientError(kNotFound, "no study '" + id_or_file + "' in " + study_record_path(db_file) + " or in the studies table of " +
+                                   db_file);
 }
 
-json study_status(const std::string& db_file, const json& record) {
-  DbReader db(db_file);
+namespace {
+// One point of a study as both sources give it: a database file (load_job, report_data.cpp)
+// or a running coordinator (its `study` request, server/src/requests.cpp).
+struct PointData {
+  json job, values;
+  json state, bond_state;
+  double diameter = 0;
+  long long n = 0;      // used replicas (docs/STATISTICS.md exclusions)
+  json excluded;        // by reason
+  json weibull;         // io::weibull_json of the job, or null (fewer than 2 used)
+  double rumpf = std::nan("");  // mean Rumpf estimate of the used replicas, NaN if none
+};
+
+// {"study", "name", "points", "size_scaling"} from the points' data: the table of
+// docs/REPORTS.md, the fit of sigma_0 = C (2R)^-n per group (docs/STATISTICS.md).
+json status_json(const json& id, const json& name, const std::vector<PointData>& data) {
   json points = json::array();
   std::vector<std::pair<json, analysis::SizeScalingPoint>> fit_points;  // (group, point)
   std::vector<json> groups;  // bond state and the swept values but the diameter
-  for (const auto& p : record["points"]) {
-    json out = {{"job", p["job"]}};
-    for (const auto& [k, v] : p["values"].items()) out[k] = v;
-    const JobData d = load_job(db, p["job"].get<long long>());
-    out["state"] = d.info["state"];
-    out["n"] = d.strengths.size();
+  for (const auto& d : data) {
+    json out = {{"job", d.job}};
+    for (const auto& [k, v] : d.values.items()) out[k] = v;
+    out["state"] = d.state;
+    out["n"] = d.n;
     const json& w = d.weibull;
     out["sigma0"] = w.is_object() ? w["mle"]["sigma0"] : json(nullptr);
     out["sigma0_ci"] = w.is_object() ? w["mle"]["sigma0_ci"] : json(nullptr);
@@ -178,12 +202,18 @@ json study_status(const std::string& db_file, const json& record) {
     out["m_ci"] = w.is_object() ? w["mle"]["m_ci"] : json(nullptr);
     out["excluded"] = d.excluded;
     points.push_back(out);
-    json group = {{"bond_state", d.info["bond_state"]}};
-    for (const auto& [k, v] : p["values"].items())
+    json group = {{"bond_state", d.bond_state}};
+    for (const auto& [k, v] : d.values.items())
       if (k != "diameter") group[k] = v;
     if (std::find(groups.begin(), groups.end(), group) == groups.end()) groups.push_back(group);
-    if (d.analysis && d.analysis->enough)  // intervals exist: the fit weights by them
-      fit_points.emplace_back(group, analysis::size_scaling_point(d.info["diameter"].get<double>(), *d.analysis, d.mean_rumpf));
+    // Intervals exist (at least the analysis' minimum of replicas): the fit weights by them.
+    if (w.is_object() && w.value("enough", false) && w["mle"]["sigma0_ci"].is_array()) {
+      const json& mle = w["mle"];
+      fit_points.emplace_back(group, analysis::SizeScalingPoint{
+                                         d.diameter, mle["sigma0"].get<double>(),
+                                         {mle["sigma0_ci"][0].get<double>(), mle["sigma0_ci"][1].get<double>()},
+                                         mle.value("confidence", 0.95), d.rumpf});
+    }
   }
   json scaling = json::array();
   for (const auto& g : groups) {
@@ -209,7 +239,33 @@ json study_status(const std::string& db_file, const json& record) {
     }
     scaling.push_back(s);
   }
-  return {{"study", record["study"]}, {"name", record["name"]}, {"points", points}, {"size_scaling", scaling}};
+  return {{"study", id}, {"name", name}, {"points", points}, {"size_scaling", scaling}};
+}
+
+}  // namespace
+
+json study_status(const std::string& db_file, const json& record) {
+  DbReader db(db_file);
+  std::vector<PointData> data;
+  for (const auto& p : record["points"]) {
+    const JobData d = load_job(db, p["job"].get<long long>());
+    data.push_back({p["job"], p["values"], d.info["state"], d.info["bond_state"], d.info["diameter"].get<double>(),
+                    static_cast<long long>(d.strengths.size()), d.excluded, d.weibull, d.mean_rumpf});
+  }
+  return status_json(record["study"], record["name"], data);
+}
+
+json study_status_remote(Connection& c, long long id) {
+  const json r = c.request("study", {{"study", id}});
+  std::vector<PointData> data;
+  for (const auto& p : r["points"]) {
+    const json& st = p["status"];
+    data.push_back({p["job"], p["values"], st["state"], st["bond_state"], st["diameter"].get<double>(),
+                    p["n"].get<long long>(), p["excluded"], p["weibull"],
+                    p["rumpf"].is_number() ? p["rumpf"].get<double>() : std::nan("")});
+    if (data.back().weibull.is_object()) data.back().weibull.erase("job");
+  }
+  return status_json(r["study"], r["name"], data);
 }
 
 int cmd_study_run(const std::string& file, const std::string& db_file, int workers, int threads, bool json_out) {
@@ -268,8 +324,8 @@ int cmd_study_run(const std::string& file, const std::string& db_file, int worke
   return worst;
 }
 
-int cmd_study_status(const std::string& id_or_file, const std::string& db_file, bool json_out) {
-  const json s = study_status(db_file, find_study_record(db_file, id_or_file));
+namespace {
+int print_study_status(const json& s, bool json_out) {
   if (json_out) return std::cout << s.dump(2) << "\n", kOk;
   std::printf("study %lld '%s'\n", s["study"].get<long long>(), s["name"].get<std::string>().c_str());
   auto fmt3 = [](const json& v) {
@@ -299,6 +355,63 @@ int cmd_study_status(const std::string& id_or_file, const std::string& db_file, 
                 g["exponent"].is_number() ? (fmt3(g["exponent"]) + " [" + fmt3(g["exponent_ci"][0]) + ", " + fmt3(g["exponent_ci"][1]) + "]").c_str()
                                           : g.value("error", std::string("-")).c_str());
   return kOk;
+}
+
+int print_study_list(const json& list, bool json_out) {
+  if (json_out) return std::cout << json{{"studies", list}}.dump(2) << "\n", kOk;
+  std::printf("%-6s %-8s %-10s %s\n", "STUDY", "POINTS", "ENDED", "NAME");
+  for (const auto& s : list)
+    std::printf("%-6lld %-8lld %-10s %s\n", s["study"].get<long long>(), s["points"].get<long long>(),
+                s["jobs_ended"].is_number() ? std::to_string(s["jobs_ended"].get<long long>()).c_str() : "-",
+                s["name"].get<std::string>().c_str());
+  return kOk;
+}
+}  // namespace
+
+int cmd_study_status(const std::string& id_or_file, const std::string& db_file, bool json_out) {
+  return print_study_status(study_status(db_file, find_study_record(db_file, id_or_file)), json_out);
+}
+
+int cmd_study_submit(Connection& c, const std::string& file, bool json_out) {
+  const json study = load_study(file);  // errors name the file and the field
+  json points = json::array();
+  for (const auto& p : study_points(study)) points.push_back({{"values", p.values}, {"spec", p.spec}});
+  json r;
+  try {
+    r = c.request("study_submit", {{"study", study}, {"points", points}});
+  } catch (const ClientError& e) {
+    if (e.code == kBadSpec) throw ClientError(e.code, file + ": " + e.what());
+    throw;
+  }
+  if (json_out) std::cout << r.dump(2) << "\n";
+  else std::printf("study %lld: %zu jobs submitted; powdem study status %lld\n", r["study"].get<long long>(),
+                   r["jobs"].size(), r["study"].get<long long>());
+  return kOk;
+}
+
+int cmd_study_status(Connection& c, const std::string& id, bool json_out) {
+  if (id.empty() || id.size() > 18 || !std::all_of(id.begin(), id.end(), [](char ch) { return ch >= '0' && ch <= '9'; })) {
+    // A name: the latest study of that name on the coordinator.
+    long long found = -1;
+    const json list = c.request("studies");
+    for (const auto& s : list["studies"])
+      if (s["name"] == id) found = s["study"].get<long long>();
+    if (found < 0) throw ClientError(kNotFound, "no study '" + id + "' on " + c.server());
+    return print_study_status(study_status_remote(c, found), json_out);
+  }
+  return print_study_status(study_status_remote(c, std::stoll(id)), json_out);
+}
+
+int cmd_study_list(Connection* c, const std::string& db_file, bool json_out) {
+  if (c) return print_study_list(c->request("studies")["studies"], json_out);
+  DbReader db(db_file);
+  json list = db.studies();
+  // The records of `powdem study run` beside the file (source "record"; the tables' are "table").
+  for (auto& s : list) s["source"] = "table";
+  for (const auto& r : read_records(db_file)["studies"])
+    list.push_back({{"study", r["study"]}, {"name", r["name"]}, {"points", r["points"].size()},
+                    {"jobs_ended", nullptr}, {"source", "record"}});
+  return print_study_list(list, json_out);
 }
 
 }  // namespace powdem::client

@@ -29,4 +29,16 @@ nlohmann::json study_status(const std::string& db_file, const nlohmann::json& re
 int cmd_study_run(const std::string& file, const std::string& db_file, int workers, int threads, bool json_out);
 int cmd_study_status(const std::string& id_or_file, const std::string& db_file, bool json_out);
 
+class Connection;
+// The same JSON as study_status, from a running coordinator (its `study` request).
+nlohmann::json study_status_remote(Connection& c, long long id);
+// `powdem study submit STUDY.json`: validated as `study run` validates it, then one job per
+// point on the coordinator, in one transaction (docs/SERVICE.md, Studies).
+int cmd_study_submit(Connection& c, const std::string& file, bool json_out);
+// `powdem study status ID` against a running coordinator (ID: a number or a name).
+int cmd_study_status(Connection& c, const std::string& id, bool json_out);
+// `powdem study list`: the coordinator's studies (c), or those of a database file (its
+// tables and the FILE.studies.json records of `study run`).
+int cmd_study_list(Connection* c, const std::string& db_file, bool json_out);
+
 }  // namespace powdem::client

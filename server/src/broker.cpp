@@ -232,6 +232,7 @@ void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
       // Acknowledged either way, so that a worker that lost its lease drops it.
       send(peer, Command::Reply, e.job, {{"ack", r}, {"stored", outcome == Outcome::Stored}});
       if (w.replica == r) release(w);
+      if (outcome == Outcome::Stored && e.command == Command::Result) check_adaptive(store_.job_of(r));
       break;
     }
     default:

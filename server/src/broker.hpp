@@ -70,6 +70,9 @@ class Broker {
   nlohmann::json handle_request(const nlohmann::json& body);  // requests.cpp
   nlohmann::json job_status(long long job);
   nlohmann::json weibull(long long job);  // requests.cpp
+  // After a stored result of a job with `adaptive`: stops it once its rule holds
+  // (docs/SERVICE.md, Adaptive replica count; requests.cpp).
+  void check_adaptive(long long job);
   nlohmann::json worker_list();
   Worker& touch(const std::string& session, const std::string& peer, const nlohmann::json& body);
   void release(Worker& worker);

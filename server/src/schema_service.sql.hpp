@@ -10,6 +10,11 @@
 //
 // studies / study_points: `powdem study submit` (docs/SERVICE.md, Studies): a study's
 // name and spec, and the job of each point with its swept values.
+//
+// adaptive_stops: a job with `adaptive` that the coordinator stopped early (docs/SERVICE.md,
+// Adaptive replica count): when, why, the interval that decided it, and which replicas it
+// was decided on (`used`, a JSON array of replica indices: the set depends on the order in
+// which results arrived, so it is recorded rather than recomputed).
 namespace powdem::server {
 
 inline constexpr const char* kServiceSchemaSql = R"sql(
@@ -25,5 +30,11 @@ CREATE TABLE IF NOT EXISTS study_points(
   point INTEGER NOT NULL, job_id INTEGER NOT NULL REFERENCES jobs(id),
   swept TEXT NOT NULL,
   PRIMARY KEY (study_id, point));
+CREATE TABLE IF NOT EXISTS adaptive_stops(
+  job_id INTEGER PRIMARY KEY REFERENCES jobs(id),
+  stopped_at REAL NOT NULL, reason TEXT NOT NULL,
+  n INTEGER NOT NULL, used TEXT NOT NULL,
+  sigma0 REAL NOT NULL, sigma0_ci_low REAL NOT NULL, sigma0_ci_high REAL NOT NULL,
+  cancelled INTEGER NOT NULL);
 )sql";
 }  // namespace powdem::server

@@ -46,6 +46,59 @@ int Store::requeue_running(double now) {
 
 long long Store::submit(const json& spec, double now) {
   Transaction t(db_);
+  const long long job = insert_job(spec, now);
+  t.commit();
+  return job;
+}
+
+long long Store::submit_study(const std::string& name, const json& study, const json& points, double now) {
+  Transaction t(db_);
+  db_.prepare("INSERT INTO studies(name, spec, submitted_at) VALUES (?1, ?2, ?3)")
+      .bind(1, name).bind(2, study.dump()).bind(3, now).run();
+  const long long id = db_.last_insert_id();
+  long long k = 0;
+  for (const auto& p : points) {
+    const long long job = insert_job(p.at("spec"), now);
+    db_.prepare("INSERT INTO study_points(study_id, point, job_id, swept) VALUES (?1, ?2, ?3, ?4)")
+        .bind(1, id).bind(2, ++k).bind(3, job).bind(4, p.at("values").dump()).run();
+  }
+  t.commit();
+  return id;
+}
+
+json Store::study(long long study) {
+  auto s = db_.prepare("SELECT name, submitted_at, spec FROM studies WHERE id=?1");
+  s.bind(1, study);
+  if (!s.step()) return nullptr;
+  json out = {{"study", study}, {"name", s.text(0)}, {"submitted_at", s.real(1)},
+              {"spec", json::parse(s.text(2))}, {"points", json::array()}};
+  auto p = db_.prepare("SELECT point, job_id, swept FROM study_points WHERE study_id=?1 ORDER BY point");
+  p.bind(1, study);
+  while (p.step())
+    out["points"].push_back({{"point", p.integer(0)}, {"job", p.integer(1)}, {"values", json::parse(p.text(2))}});
+  return out;
+}
+
+json Store::studies() {
+  auto s = db_.prepare(
+      "SELECT st.id, st.name, st.submitted_at, COUNT(p.point), "
+      "COALESCE(SUM(j.state IN ('done','failed','cancelled')), 0) FROM studies st "
+      "LEFT JOIN study_points p ON p.study_id = st.id LEFT JOIN jobs j ON j.id = p.job_id "
+      "GROUP BY st.id ORDER BY st.id");
+  json out = json::array();
+  while (s.step())
+    out.push_back({{"study", s.integer(0)}, {"name", s.text(1)}, {"submitted_at", s.real(2)},
+                   {"points", s.integer(3)}, {"jobs_ended", s.integer(4)}});
+  return out;
+}
+
+json Store::mean_rumpf(long long job) {
+  const auto sample = weibull_sample(job);
+  return sample && sample->rumpf_count > 0 ? json(sample->rumpf_sum / static_cast<double>(sample->rumpf_count))
+                                           : json(nullptr);
+}
+
+long long Store::insert_job(const json& spec, double now) {
   const long long replicas = spec.at("replicas").get<long long>();
   db_.prepare(
          "INSERT INTO jobs(name, test, bond_state, diameter, particles, replicas, seed, spec, state, submitted_at) "
@@ -66,7 +119,6 @@ long long Store::submit(const json& spec, double now) {
     insert.bind(1, job).bind(2, i).run();
     insert.reset();
   }
-  t.commit();
   return job;
 }
 
@@ -266,6 +318,34 @@ void Store::finish_job_if_complete(long long job, double now) {
       .bind(1, job).bind(2, std::string(done > 0 ? "done" : "failed")).bind(3, now).bind(4, error).run();
 }
 
+long long Store::stop_adaptive(long long job, const std::string& reason, const std::vector<long long>& used,
+                               double sigma0, double ci_low, double ci_high, double now) {
+  Transaction t(db_);
+  db_.prepare("DELETE FROM leases WHERE replica_id IN (SELECT id FROM replicas WHERE job_id=?1 AND state='queued')")
+      .bind(1, job).run();
+  db_.prepare("UPDATE replicas SET state='cancelled', finished_at=?2, error=?3, lease_expires=NULL "
+              "WHERE job_id=?1 AND state='queued'")
+      .bind(1, job).bind(2, now).bind(3, "adaptive stop: " + reason).run();
+  const long long cancelled = db_.changes();
+  db_.prepare("INSERT INTO adaptive_stops(job_id, stopped_at, reason, n, used, sigma0, sigma0_ci_low, sigma0_ci_high, "
+              "cancelled) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9)")
+      .bind(1, job).bind(2, now).bind(3, reason).bind(4, static_cast<long long>(used.size()))
+      .bind(5, json(used).dump()).bind(6, sigma0).bind(7, ci_low).bind(8, ci_high).bind(9, cancelled).run();
+  finish_job_if_complete(job, now);
+  t.commit();
+  return cancelled;
+}
+
+json Store::adaptive_stop(long long job) {
+  auto s = db_.prepare("SELECT stopped_at, reason, n, used, sigma0, sigma0_ci_low, sigma0_ci_high, cancelled "
+                       "FROM adaptive_stops WHERE job_id=?1");
+  s.bind(1, job);
+  if (!s.step()) return nullptr;
+  return {{"stopped_early", true}, {"stopped_at", s.real(0)}, {"reason", s.text(1)}, {"n", s.integer(2)},
+          {"used", json::parse(s.text(3))}, {"sigma0", s.real(4)}, {"sigma0_ci", {s.real(5), s.real(6)}},
+          {"cancelled", s.integer(7)}};
+}
+
 long long Store::job_of(long long replica) {
   auto s = db_.prepare("SELECT job_id FROM replicas WHERE id=?1");
   s.bind(1, replica);
@@ -434,7 +514,7 @@ std::optional<Store::WeibullSample> Store::weibull_sample(long long job) {
   const std::string test = job_test(job);
   const auto columns = headline_columns(test);
   if (std::find(columns.begin(), columns.end(), "strength") == columns.end()) return std::nullopt;
-  auto s = db_.prepare("SELECT r.state, v.strength, r.result FROM replicas r JOIN " + test_view(test) +
+  auto s = db_.prepare("SELECT r.state, v.strength, r.result, r.idx FROM replicas r JOIN " + test_view(test) +
                        " v ON v.replica_id = r.id WHERE r.job_id=?1 ORDER BY r.idx");
   s.bind(1, job);
   WeibullSample out;
@@ -447,7 +527,16 @@ std::optional<Store::WeibullSample> Store::weibull_sample(long long job) {
     else if (!s.null(2) && quasi_static_flag(json::parse(s.text(2), nullptr, false), test) == false)
       ++out.excluded["not_quasi_static"];
     else if (s.null(1)) ++out.excluded["failed"];
-    else out.strengths.push_back(s.real(1));
+    else {
+      out.strengths.push_back(s.real(1));
+      out.used_replicas.push_back(s.integer(3));
+      // Rumpf's estimate as the client's --db path reads it (client/src/db_read.cpp).
+      const json r = s.null(2) ? json() : json::parse(s.text(2), nullptr, false);
+      const json* rumpf = r.is_object() && r.contains("rumpf") ? &r["rumpf"]
+                          : r.is_object() && r.contains(test) && r[test].is_object() && r[test].contains("rumpf")
+                              ? &r[test]["rumpf"] : nullptr;
+      if (rumpf && rumpf->is_number()) out.rumpf_sum += rumpf->get<double>(), ++out.rumpf_count;
+    }
   }
   std::sort(out.strengths.begin(), out.strengths.end());
   return out;

@@ -28,6 +28,18 @@ class Store {
   int requeue_running(double now);
 
   long long submit(const nlohmann::json& normalised_spec, double now);
+  // A study (docs/SERVICE.md, Studies): one job per point and the study's rows, in one
+  // transaction (all or nothing). points: {values (swept path -> value), spec (normalised)}.
+  // Returns the study id.
+  long long submit_study(const std::string& name, const nlohmann::json& study, const nlohmann::json& points,
+                         double now);
+  // {study, name, submitted_at, spec, points: [{point, job, values}]} or null.
+  nlohmann::json study(long long study);
+  // [{study, name, submitted_at, points, jobs_done}] in id order.
+  nlohmann::json studies();
+  // Mean Rumpf estimate (`$.rumpf` or `$.crush.rumpf` of the result) over the done replicas
+  // with one, null if none (the size-scaling table's Rumpf line, docs/STATISTICS.md).
+  nlohmann::json mean_rumpf(long long job);
   // Next queued replica, round robin over jobs: the first job after `after_job` that has one.
   std::optional<Assignment> next_queued(long long after_job);
   // Dispatched to `worker`, session `session` (its lease, unconfirmed until the worker names
@@ -84,15 +96,28 @@ class Store {
   // cancelled, unfinished (queued or running). std::nullopt as strengths() does.
   struct WeibullSample {
     std::vector<double> strengths;  // ascending, Pa
+    std::vector<long long> used_replicas;  // their indices, ascending
+    double rumpf_sum = 0;                   // over the used replicas that carry one
+    long long rumpf_count = 0;
     std::map<std::string, long long> excluded;
   };
   std::optional<WeibullSample> weibull_sample(long long job);
   std::string replica_state(long long replica);
+  long long job_of(long long replica);
+  // Stops an adaptive job (docs/SERVICE.md, Adaptive replica count), in one transaction: its
+  // queued replicas become 'cancelled' with `reason`, running ones are left to finish, the
+  // decision is recorded in adaptive_stops, and the job ends 'done' if nothing runs.
+  // Returns the number of replicas cancelled.
+  long long stop_adaptive(long long job, const std::string& reason, const std::vector<long long>& used, double sigma0,
+                          double ci_low, double ci_high, double now);
+  // The recorded stop: {stopped_early: true, stopped_at, reason, n, used, sigma0, sigma0_ci,
+  // cancelled}, or null.
+  nlohmann::json adaptive_stop(long long job);
   long long queued_count();
 
  private:
   void finish_job_if_complete(long long job, double now);
-  long long job_of(long long replica);
+  long long insert_job(const nlohmann::json& spec, double now);  // inside a transaction
   Database db_;
 };
 

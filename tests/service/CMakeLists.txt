@@ -12,7 +12,7 @@ target_link_libraries(powdem_service_harness PUBLIC powdem_proto SQLite::SQLite3
 add_dependencies(powdem_service_harness powdemd powdem powdem-worker)
 
 add_executable(test_service_protocol test_protocol.cpp test_client.cpp test_broker_clock.cpp test_store.cpp
-  test_single_coordinator.cpp)
+  test_single_coordinator.cpp test_adaptive.cpp)
 target_link_libraries(test_service_protocol PRIVATE powdem_service_harness powdem_server GTest::gtest_main Threads::Threads
   powdem_options powdem_warnings)
 gtest_discover_tests(test_service_protocol PROPERTIES LABELS service TIMEOUT 120)
@@ -31,3 +31,8 @@ gtest_discover_tests(test_service_report PROPERTIES LABELS service TIMEOUT 300 D
 add_executable(test_service_compact test_compact_service.cpp)
 target_link_libraries(test_service_compact PRIVATE powdem_service_harness GTest::gtest_main powdem_options powdem_warnings)
 gtest_discover_tests(test_service_compact PROPERTIES LABELS service TIMEOUT 300 DISCOVERY_TIMEOUT 30)
+
+# Studies on a coordinator: study submit / status / list through powdemd and real workers.
+add_executable(test_service_study test_study_service.cpp)
+target_link_libraries(test_service_study PRIVATE powdem_service_harness GTest::gtest_main powdem_options powdem_warnings)
+gtest_discover_tests(test_service_study PROPERTIES LABELS service TIMEOUT 300 DISCOVERY_TIMEOUT 30)

@@ -174,7 +174,10 @@ TEST(SpecDefaults, SchemaDefaultsEqualTheStructDefaultsForEveryField) {
       const std::string top = pointer.substr(1, pointer.find('/', 1) - 1);
       if (top == test || std::find(tests.begin(), tests.end(), top) == tests.end()) defaults[pointer] = value;
     }
-    const std::set<std::string> job_level = {"/replicas"};  // a scene spec is one replica
+    // Service-level fields, read by the coordinator and not by a scene (a scene spec is one
+    // replica): `replicas`, and the adaptive replica count (docs/SERVICE.md, Adaptive replica
+    // count). They have schema defaults but deliberately no scene struct field.
+    const std::set<std::string> job_level = {"/replicas", "/adaptive/min_replicas"};
     for (const auto& [pointer, value] : defaults) {
       SCOPED_TRACE(pointer);
       if (job_level.count(pointer)) continue;
