@@ -1,6 +1,7 @@
 // `powdem run`: the embedded default. A private coordinator and N local workers as child
 // processes on an ipc:// endpoint, the database in the current folder; runs one job to the
 // end, prints the Weibull summary and where the results are, stops the children.
+#include <fstream>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -94,6 +95,23 @@ void write_file(const fs::path& path, const std::string& text) {
   }
 }
 
+// The last `n` error lines of a log file (the last lines if it has none), joined by " | ",
+// for an error message.
+std::string last_lines(const std::string& path, std::size_t n) {
+  std::ifstream in(path);
+  std::vector<std::string> lines, errors;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty()) continue;
+    lines.push_back(line);
+    if (line.find("[error]") != std::string::npos) errors.push_back(line);
+  }
+  if (!errors.empty()) lines = errors;
+  std::string out;
+  for (std::size_t i = lines.size() > n ? lines.size() - n : 0; i < lines.size(); ++i)
+    out += (out.empty() ? "" : " | ") + lines[i];
+  return out.empty() ? "(empty log)" : out;
+}
+
 }  // namespace
 
 int cmd_run(const RunOptions& options) {
@@ -115,7 +133,15 @@ int cmd_run(const RunOptions& options) {
   co.timeout_ms = 2000;
   Connection c(co);
   long long job = 0;
+  std::string gone;
   for (int attempt = 0;; ++attempt) {
+    // A coordinator that could not start (database not creatable, held by another
+    // coordinator) is reported at once with its last log lines, not as "no answer".
+    if (children.any_exited(gone)) {
+      const std::string why = last_lines(log, 2);
+      children.stop();
+      throw ClientError(kError, gone + " exited before the job was submitted: " + why + " (see " + log + ")");
+    }
     try {
       job = c.request("submit", {{"spec", spec}})["job"].get<long long>();
       break;
@@ -125,7 +151,7 @@ int cmd_run(const RunOptions& options) {
   }
   std::fprintf(stderr, "powdem run: job %lld, %d replicas\n", job, spec.value("replicas", 1));
   json status;
-  std::string gone, last_line;
+  std::string last_line;
   const bool tty = ::isatty(STDERR_FILENO);
   while (true) {
     if (g_interrupted) {

@@ -1,6 +1,7 @@
 // One coordinator per database (docs/SERVICE.md, Reliability): a second powdemd on the same
 // file is refused naming the file and the holder's pid; readers (--db) stay allowed; the lock
 // dies with its holder, kill -9 included. Real powdemd processes.
+#include <chrono>
 #include <csignal>
 #include <unistd.h>
 #include <filesystem>
@@ -56,6 +57,23 @@ TEST(SingleCoordinator, UnwritableLockIsARefusalNamingTheFile) {
   EXPECT_EQ(o.code, 1);
   EXPECT_NE((o.out + o.err).find("ro/powdem.db-coordinator.lock"), std::string::npos) << o.err;
   std::filesystem::permissions(dir.file("ro"), std::filesystem::perms::owner_all);
+}
+
+// `powdem run` watches its children while it submits (issue 10): a private coordinator that
+// cannot start is reported at once, with its reason, not as "no answer" after 22 s.
+TEST(SingleCoordinator, PowdemRunReportsACoordinatorThatCouldNotStart) {
+  TempDir dir;
+  Coordinator holder(dir);
+  ASSERT_TRUE(wait_ready(holder.endpoint, 10));
+  const auto t0 = std::chrono::steady_clock::now();
+  const Output o = run({POWDEM_PATH, "run", dir.write("spec.json", small_spec(1).dump()), "--workers", "1", "--db", holder.db},
+                       {{"POWDEM_CACHE", POWDEM_TEST_CACHE}}, dir.path());
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(o.code, 1) << o.err;
+  EXPECT_NE(o.err.find("powdemd exited before the job was submitted"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("another coordinator (pid " + std::to_string(holder.process.pid()) + ")"), std::string::npos) << o.err;
+  EXPECT_LT(seconds, 15.0);
+  EXPECT_EQ(query_int(holder.db, "SELECT COUNT(*) FROM jobs"), 0);
 }
 
 }  // namespace
