@@ -130,6 +130,46 @@ TEST(Adaptive, HopelessTargetRunsToTheMaximum) {
   EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM adaptive_stops"), 0);
 }
 
+// The same with real workers running real 200-particle replicas: rel_halfwidth 0.5 stops
+// near min_replicas (5) of 16, 1e-6 runs all 6.
+TEST(Adaptive, RealWorkersStopEarlyOnAnEasyTargetAndRunToTheMaximumOnAHopelessOne) {
+  TempDir dir;
+  Coordinator co(dir, {"--heartbeat-ms", "200", "--liveness", "10"});
+  ASSERT_TRUE(wait_ready(co.endpoint, 10));
+  std::vector<Process> workers;
+  for (const char* name : {"w1", "w2"})
+    workers.emplace_back(std::vector<std::string>{POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1",
+                                                  "--heartbeat-ms", "200", "--name", name},
+                         dir.file(std::string(name) + ".log"),
+                         std::map<std::string, std::string>{{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
+  json spec = small_spec(16, "adaptive-real-easy");
+  spec["particles"] = 200;
+  spec["adaptive"] = {{"rel_halfwidth", 0.5}, {"min_replicas", 5}};
+  const long long easy = submit(co, dir, spec);
+  spec = small_spec(6, "adaptive-real-hopeless");
+  spec["particles"] = 200;
+  spec["adaptive"] = {{"rel_halfwidth", 1e-6}, {"min_replicas", 5}};
+  const long long hopeless = submit(co, dir, spec);
+  for (long long job : {easy, hopeless}) {
+    const Output w = client(co, {"wait", std::to_string(job), "--timeout", "200"});
+    ASSERT_EQ(w.code, 0) << w.err << read_file(co.log);
+  }
+  json s = status(co, easy);
+  EXPECT_EQ(s["state"], "done");
+  EXPECT_EQ(s["stopped_early"], true) << s.dump();
+  EXPECT_GE(s["adaptive"]["n"].get<long long>(), 5);
+  EXPECT_GT(s["cancelled"].get<long long>(), 0);
+  EXPECT_EQ(s["done"].get<long long>() + s["failed"].get<long long>() + s["cancelled"].get<long long>(), 16);
+  // The decision's replicas are done ones, recorded by index.
+  for (const auto& i : s["adaptive"]["used"])
+    EXPECT_EQ(query_text(co.db, "SELECT state FROM replicas WHERE job_id=" + std::to_string(easy) +
+                                    " AND idx=" + std::to_string(i.get<long long>())), "done");
+  s = status(co, hopeless);
+  EXPECT_EQ(s["stopped_early"], false);
+  EXPECT_EQ(s["cancelled"], 0);
+  EXPECT_EQ(s["done"].get<long long>() + s["failed"].get<long long>(), 6);
+}
+
 TEST(Adaptive, SpecsWithoutTheBlockStayWithoutItAndBadBlocksAreRefused) {
   TempDir dir;
   Coordinator co(dir);
