@@ -9,6 +9,7 @@
 #include <vector>
 #include <unistd.h>
 #include "client.hpp"
+#include "powdem/proto/limits.hpp"
 #include "powdem/io/spec.hpp"
 #include "powdem/io/text_file.hpp"
 #include "powdem/io/weibull_json.hpp"
@@ -99,6 +100,8 @@ json read_spec_file(const std::string& file, const std::function<void(json&)>& e
     throw ClientError(kBadSpec, e.what());
   }
   if (edit) edit(spec);
+  // Bounded keys and strings first (common/proto limits.hpp): no message echoes a huge field.
+  if (const std::string e = proto::oversized_field(spec); !e.empty()) throw ClientError(kBadSpec, file + ": " + e);
   try {
     io::check_job_spec(spec);  // refuse bad input before it travels
   } catch (const io::SpecError& e) {

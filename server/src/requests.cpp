@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <spdlog/spdlog.h>
 #include "broker.hpp"
+#include "powdem/proto/limits.hpp"
 #include "powdem/analysis/weibull_analysis.hpp"
 #include "powdem/io/weibull_json.hpp"
 #include "powdem/io/json_text.hpp"
@@ -22,6 +23,7 @@ long long job_arg(const json& body) {
 
 // A job spec as `submit` takes it; errors are prefixed with `where` (e.g. "/points/2/spec").
 json checked_spec(json spec, const std::string& where) {
+  if (const std::string e = proto::oversized_field(spec); !e.empty()) throw RequestError("bad_spec", where + e);
   const bool adaptive = spec.is_object() && spec.contains("adaptive");
   // As for a spec file (io/json_text.hpp): no U+0000 anywhere (named in full, where the
   // validator's message would be cut at it), and 60.0 or 1e2 is the integer it writes.

@@ -389,3 +389,34 @@ TEST(Load, DozensOfJobsFromSeveralClientsAllComplete) {
 
 }  // namespace
 }  // namespace powdem::test
+
+namespace powdem::test {
+namespace {
+// Byte limits of keys and strings (issue 10; common/proto limits.hpp): refused before the
+// schema, by the client and by the coordinator, naming the field, never echoing it whole.
+TEST(Client, OversizedKeysAndStringsAreRefusedNamingTheField) {
+  TempDir dir;
+  Coordinator co(dir);
+  ASSERT_TRUE(wait_ready(co.endpoint, 10));
+  nlohmann::json spec = small_spec(1);
+  spec["crush"][std::string(1000, 'k')] = 1;
+  Output o = client(co, {"submit", dir.write("key.json", spec.dump())});
+  EXPECT_EQ(o.code, 3) << o.err;
+  EXPECT_NE(o.err.find("key.json: /crush/kkkk"), std::string::npos) << o.err;
+  EXPECT_NE(o.err.find("key of 1000 bytes, at most 128"), std::string::npos) << o.err;
+  EXPECT_LT(o.err.size(), 400u);
+  spec = small_spec(1);
+  spec["sample"]["sample_file"] = std::string(5000, '/');
+  o = client(co, {"submit", dir.write("string.json", spec.dump())});
+  EXPECT_EQ(o.code, 3) << o.err;
+  EXPECT_NE(o.err.find("/sample/sample_file: string of 5000 bytes, at most 4096"), std::string::npos) << o.err;
+  // The coordinator applies the same limits to what reaches it raw.
+  RawClient raw(co.endpoint);
+  const auto reply = raw.request({{"op", "submit"}, {"spec", spec}});
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->body["code"], "bad_spec");
+  EXPECT_NE(reply->body["error"].get<std::string>().find("/sample/sample_file: string of 5000 bytes"), std::string::npos);
+  EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM jobs"), 0);
+}
+}  // namespace
+}  // namespace powdem::test
