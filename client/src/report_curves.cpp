@@ -1,6 +1,6 @@
 // `powdem report`: the typical stress-strain curve of each job (the paper's Figs. 3a, 4a,
-// 5a), the replica nearest the median strength, with the bridge breaks by mode for
-// aggregates.
+// 5a), the replica nearest the median strength, with the cumulative bridge breaks by mode
+// for aggregates on a second axis.
 #include <map>
 #include <sstream>
 #include "powdem/io/curve_csv.hpp"
@@ -28,22 +28,41 @@ std::string curves_section(DbReader& db, const std::vector<JobData>& data, Conte
     for (const char* name : {"breaks_tensile", "breaks_shear"})
       if (t.has(name))
         for (double v : t.columns[t.index_of(name)]) breaks |= v > 0;
+    // The curve CSV counts the breaks per curve interval; the figure shows them cumulated
+    // (data/STEM-breaks.csv), so the bursts are the steps and the totals the end values.
+    double tensile = 0, shear = 0;
+    if (breaks) {
+      const auto& strain = t.columns[t.index_of("strain")];
+      std::ostringstream cum;
+      cum << "strain,breaks_tensile_cumulative,breaks_shear_cumulative\n";
+      for (std::size_t k = 0; k < strain.size(); ++k) {
+        if (t.has("breaks_tensile")) tensile += t.columns[t.index_of("breaks_tensile")][k];
+        if (t.has("breaks_shear")) shear += t.columns[t.index_of("breaks_shear")][k];
+        cum << exact(strain[k]) << "," << exact(tensile) << "," << exact(shear) << "\n";
+      }
+      write_text(dat / (stem + "-breaks.csv"), cum.str());
+    }
     std::ostringstream body;
     body << "set datafile separator ','\nset title "
          << gp_quote("job " + std::to_string(d.job) + ", replica " + std::to_string(d.median_index) +
                      " (nearest the median strength, " +
                      fmt(d.strengths[(d.strengths.size() - 1) / 2], "%.3g", 1e-6) + " MPa)")
-         << " noenhanced\nset xlabel 'axial strain'\nset ylabel 'stress (MPa)'\nset grid\nset key top right\n"
-         << "set ytics nomirror\n";
-    if (breaks) body << "set y2label 'bridge breaks per curve interval'\nset y2tics\nset y2range [0:*]\n";
+         << " noenhanced\nset xlabel 'axial strain'\nset ylabel 'stress (MPa)'\nset grid\nset ytics nomirror\n";
+    // The key under the plot, never over a curve (a stress still rising at the end reaches
+    // the top right, the cumulative breaks the top left); one curve needs no key.
+    if (breaks)
+      body << "set bmargin 5.5\nset key at screen 0.5,0.02 center bottom horizontal box font 'sans,9'\n"
+           << "set y2label 'bridge breaks (cumulative)'\nset y2tics\nset y2range [0:*]\n";
+    else
+      body << "unset key\n";
     body << "plot '../data/" << stem << ".csv' skip 1 using " << col("strain") << ":($" << col("stress")
          << "*1e-6) with lines lw 2 lc rgb '#1f4e9c' title 'stress'";
     if (breaks)
-      body << ", \\\n     '' skip 1 using " << col("strain") << ":" << col("breaks_tensile")
-           << " axes x1y2 with impulses lw 2 lc rgb '#c0504d' title 'tensile breaks', \\\n     '' skip 1 using ($"
-           << col("strain") << "):($" << col("breaks_shear") << " > 0 ? $" << col("breaks_shear") << " : NaN)"
-           << " axes x1y2 with points pt 2 ps 0.6 lc rgb '#4f8a3a' title 'shear breaks'";
-    c.plot(stem, body.str());
+      body << ", \\\n     '../data/" << stem << "-breaks.csv' skip 1 using 1:2 axes x1y2 with lines lw 1.5 dt 2 "
+           << "lc rgb '#c0504d' title " << gp_quote("tensile breaks (" + fmt(tensile, "%.0f") + ")")
+           << ", \\\n     '' skip 1 using 1:3 axes x1y2 with lines lw 1.5 dt 4 lc rgb '#4f8a3a' title "
+           << gp_quote("shear breaks (" + fmt(shear, "%.0f") + ")");
+    c.plot(stem, body.str(), 640, breaks ? 480 : 440);
     curve_of[d.job] = stem;
   }
   if (curve_of.empty()) return {};
@@ -51,9 +70,10 @@ std::string curves_section(DbReader& db, const std::vector<JobData>& data, Conte
   h << "<h2>Typical stress-strain curves</h2>\n";
   for (const auto& [job, stem] : curve_of)
     h << "<figure><a href=\"figures/" << stem << ".svg\"><img src=\"figures/" << stem << ".png\" alt=\"curve job " << job
-      << "\"></a><figcaption>Job " << job << ": the replica nearest the median strength; bridge breaks by mode on the "
-      << "right axis (aggregates; Figs. 3a, 4a, 5a). Data: <a href=\"data/" << stem << ".csv\">" << stem
-      << ".csv</a>.</figcaption></figure>\n";
+      << "\"></a><figcaption>Job " << job << ": the replica nearest the median strength; for aggregates, the bridge "
+      << "breaks by mode (tensile, shear; Eq. 7) cumulated from the start on the right axis, their totals in the key "
+      << "(Figs. 3a, 4a, 5a). Data: <a href=\"data/" << stem << ".csv\">" << stem << ".csv</a> (breaks per curve "
+      << "interval), data/" << stem << "-breaks.csv (cumulated).</figcaption></figure>\n";
   return h.str();
 }
 

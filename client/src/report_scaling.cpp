@@ -68,7 +68,7 @@ std::string scaling_section(const std::vector<JobData>& data, const std::vector<
   scaling_csv << "group,jobs,exponent,exponent_ci_low,exponent_ci_high,prefactor,chi2,dof,chi2_p_value,"
                  "rumpf_exponent,rumpf_prefactor\n";
   body7 << "set logscale xy\nset xlabel 'primary particle diameter 2R (nm)'\nset ylabel 'σ_0 (MPa)'\n"
-        << "set grid\nset key top right box opaque font 'sans,9'\nset format y '%g'\nset format x '%g'\nplot ";
+        << "set grid\nset key outside right top vertical box font 'sans,9'\nset format y '%g'\nset format x '%g'\nplot ";
   bool first = true, any_point = false;
   double dmin = 1e300, dmax = 0;
   for (const JobData& d : data) dmin = std::min(dmin, num(d.info["diameter"])), dmax = std::max(dmax, num(d.info["diameter"]));
@@ -127,11 +127,11 @@ std::string scaling_section(const std::vector<JobData>& data, const std::vector<
     // A margin of a factor 1.6 on each side, so that no point or error bar sits on the border.
     const std::string xrange = "set xrange [" + exact(dmin * 1e9 / 1.6) + ":" + exact(dmax * 1e9 * 1.6) + "]\n";
     c.plot("size-scaling", "set title 'Characteristic strength against particle size (Fig. 7)'\n" + xrange + body7.str(),
-           720, 560);
+           960, 560);
   }
   if (!any_point) return {};
   std::ostringstream h;
-  h << "<h2>Size scaling</h2>\n<figure><a href=\"figures/size-scaling.svg\"><img src=\"figures/size-scaling.png\" "
+  h << "<h2>Size scaling</h2>\n<figure><a href=\"figures/size-scaling.svg\"><img style=\"width:820px\" src=\"figures/size-scaling.png\" "
        "alt=\"sigma_0 against particle size\"></a><figcaption>Maximum-likelihood σ<sub>0</sub> of each job with its "
        "95 % interval against the primary particle diameter (log-log, the paper's Fig. 7); solid lines: "
        "σ<sub>0</sub> = C (2R)<sup>−n</sup> fitted by weighted least squares (fit_size_scaling); dashed: the same "
