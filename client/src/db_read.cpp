@@ -1,6 +1,7 @@
 #include "db_read.hpp"
 
 #include <filesystem>
+#include <map>
 #include <sqlite3.h>
 #include "client.hpp"
 
@@ -31,6 +32,10 @@ class Statement {
   ~Statement() { sqlite3_finalize(stmt_); }
   Statement& bind(int i, long long v) {
     sqlite3_bind_int64(stmt_, i, v);
+    return *this;
+  }
+  Statement& bind(int i, const std::string& v) {
+    sqlite3_bind_text(stmt_, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
     return *this;
   }
   bool step() {
@@ -141,6 +146,46 @@ json DbReader::replicas(long long job) {
     out.push_back(std::move(r));
   }
   return out;
+}
+
+json DbReader::results(long long job) {
+  const std::string test = this->job(job).value("test", std::string());  // not found -> kNotFound
+  json columns = json::array();
+  // The view of the test (tests are schema enum values: lower-case words), if it exists.
+  std::string view;
+  if (!test.empty() && test.find_first_not_of("abcdefghijklmnopqrstuvwxyz_") == std::string::npos) {
+    Statement v(db_, "SELECT 1 FROM sqlite_master WHERE type = 'view' AND name = ?");
+    const std::string name = test + "_replicas";
+    v.bind(1, name);
+    if (v.step()) view = name;
+  }
+  constexpr int kViewKeys = 4;  // replica_id, job_id, replica, state
+  if (!view.empty()) {
+    Statement h(db_, ("SELECT * FROM " + view + " LIMIT 0").c_str());
+    for (int c = kViewKeys; c < h.columns(); ++c) columns.push_back(h.name(c));
+  }
+  Statement s(db_,
+              "SELECT id, idx AS \"index\", seed, state, attempts, worker, wall_time, error FROM replicas "
+              "WHERE job_id = ? ORDER BY idx");
+  s.bind(1, job);
+  json replicas = json::array();
+  std::map<long long, std::size_t> row_of;  // replica id -> row
+  while (s.step()) {
+    json r = s.row();
+    row_of[r["id"].get<long long>()] = replicas.size();
+    r.erase("id");
+    replicas.push_back(std::move(r));
+  }
+  if (!columns.empty()) {
+    Statement h(db_, ("SELECT * FROM " + view + " WHERE job_id = ?").c_str());
+    h.bind(1, job);
+    while (h.step()) {
+      const auto it = row_of.find(h.value(0).get<long long>());
+      if (it == row_of.end()) continue;
+      for (int c = kViewKeys; c < h.columns(); ++c) replicas[it->second][h.name(c)] = h.value(c);
+    }
+  }
+  return {{"job", job}, {"test", test}, {"columns", columns}, {"replicas", replicas}};
 }
 
 json DbReader::curves(long long job) {

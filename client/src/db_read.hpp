@@ -2,8 +2,9 @@
 // Reading a powdem database file directly, read-only, without a coordinator (docs/REPORTS.md).
 // Opened with SQLITE_OPEN_READONLY on a file:...?mode=ro URI, so it is safe while a
 // coordinator writes the file in WAL mode. Only the documented views and columns are read
-// (docs/DATABASE.md): job_summary, finished_replicas, failed_replicas, jobs.spec,
-// replicas.{id, job_id, idx, state, error, result}, curves.csv.
+// (docs/DATABASE.md): job_summary, finished_replicas, failed_replicas, the test views
+// `<test>_replicas` (docs/TEST_TYPES.md), jobs.{test, spec}, replicas.{id, job_id, idx,
+// seed, state, attempts, worker, wall_time, error, result}, curves.csv.
 #include <string>
 #include <vector>
 #include <nlohmann/json.hpp>
@@ -30,6 +31,13 @@ class DbReader {
   // quasi_static (true/false/null; `$.quasi_static` boolean or `$.quasi_static.ok`) and
   // rumpf (`$.rumpf` or `$.crush.rumpf`, null if absent).
   nlohmann::json replicas(long long job);
+  // `powdem results` as the coordinator answers it (server Store::replicas and
+  // headline_columns): {job, test, columns, replicas}, where columns are those of the view
+  // `<test>_replicas` after its four key columns (replica_id, job_id, replica, state), in the
+  // view's order, and each replica is {index, seed, state, attempts, worker, wall_time, error}
+  // plus those columns (NULL until a replica is done). A test without a view has no columns.
+  // Throws ClientError(kNotFound).
+  nlohmann::json results(long long job);
   // [{index, csv}] of the job's stored curves.
   nlohmann::json curves(long long job);
 

@@ -1,6 +1,7 @@
 #include "report_data.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -24,6 +25,41 @@ std::string num(const json& v, const char* fmt, double scale = 1.0) {
 }
 std::string text(const json& v) { return v.is_string() ? v.get<std::string>() : v.is_null() ? "-" : v.dump(); }
 }  // namespace
+
+std::string results_table(const json& reply) {
+  std::vector<std::string> names = {"index", "seed", "state", "attempts", "worker"};
+  for (const auto& col : reply.value("columns", json::array())) names.push_back(col.get<std::string>());
+  names.push_back("wall_time");
+  std::vector<std::vector<std::string>> rows;
+  for (const auto& x : reply["replicas"]) {
+    std::vector<std::string> row;
+    for (const auto& n : names) {
+      const json v = x.value(n, json());
+      row.push_back(v.is_number_float() ? num(v, n == "wall_time" ? "%.2f" : "%.4g") : text(v));
+    }
+    rows.push_back(std::move(row));
+  }
+  std::vector<std::size_t> width(names.size());
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    width[k] = names[k].size();
+    for (const auto& row : rows) width[k] = std::max(width[k], row[k].size());
+  }
+  std::string out;
+  auto line = [&](const std::vector<std::string>& cells, const std::string& last) {
+    for (std::size_t k = 0; k < cells.size(); ++k) out += cells[k] + std::string(width[k] + 1 - cells[k].size(), ' ');
+    out += last + "\n";
+  };
+  std::vector<std::string> header;
+  for (const auto& n : names) {
+    std::string h = n;
+    for (auto& ch : h) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    header.push_back(h);
+  }
+  line(header, "ERROR");
+  std::size_t i = 0;
+  for (const auto& x : reply["replicas"]) line(rows[i++], x["error"].is_string() ? x["error"].get<std::string>() : "");
+  return out;
+}
 
 JobData load_job(DbReader& db, long long job) {
   JobData d;
@@ -78,18 +114,10 @@ int cmd_db_query(const std::string& command, const std::string& db_file, long lo
                  bool json_out) {
   DbReader db(db_file);
   if (command == "results") {
-    db.job(job);  // not found -> exit 4
-    const json r = db.replicas(job);
-    if (json_out) return std::cout << r.dump(2) << "\n", kOk;
-    std::printf("%-5s %-20s %-9s %-13s %-8s %-10s %-4s %-6s %-6s %-4s %-8s %s\n", "INDEX", "SEED", "STATE",
-                "STRENGTH_MPA", "STRAIN", "BEHAVIOUR", "FRAG", "D", "Z", "QS", "WALL_S", "ERROR");
-    for (const auto& x : r)
-      std::printf("%-5lld %-20s %-9s %-13s %-8s %-10s %-4s %-6s %-6s %-4s %-8s %s\n", x["index"].get<long long>(),
-                  text(x["seed"]).c_str(), x["state"].get<std::string>().c_str(),
-                  num(x["strength"], "%.4g", 1e-6).c_str(), num(x["strain_at_strength"], "%.4f").c_str(),
-                  text(x["behaviour"]).c_str(), text(x["fragments"]).c_str(), num(x["D"], "%.3f").c_str(),
-                  num(x["Z"], "%.2f").c_str(), x["quasi_static"].is_boolean() ? (x["quasi_static"] == true ? "yes" : "no") : "-",
-                  num(x["wall_time"], "%.2f").c_str(), x["error"].is_string() ? x["error"].get<std::string>().c_str() : "");
+    // The columns of the job's test view, as the coordinator's `results` gives them.
+    const json r = db.results(job);
+    if (json_out) return std::cout << r["replicas"].dump(2) << "\n", kOk;
+    std::cout << results_table(r);
     return kOk;
   }
   if (command == "weibull") {

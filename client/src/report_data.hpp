@@ -33,6 +33,11 @@ struct JobData {
 
 JobData load_job(DbReader& db, long long job);
 
+// The text table of `powdem results` from a reply {columns, replicas} (DbReader::results, or
+// the coordinator's answer): the common columns, the test view's columns in its order, the
+// error; numbers as client/src/commands.cpp cmd_results prints them (%.4g, wall time %.2f).
+std::string results_table(const nlohmann::json& reply);
+
 // `results|weibull|curves JOB --db FILE`.
 int cmd_db_query(const std::string& command, const std::string& db_file, long long job,
                  const std::string& out_dir, bool json_out);

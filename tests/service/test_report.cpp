@@ -148,9 +148,9 @@ TEST_F(Report, ResultsAndCurvesFromTheDatabaseFile) {
   ASSERT_EQ(replicas.size(), 3u);
   EXPECT_EQ(replicas[0]["state"], "done");
   EXPECT_TRUE(replicas[0]["strength"].is_number());
-  EXPECT_TRUE(replicas[0]["quasi_static"].is_boolean());
+  EXPECT_TRUE(replicas[0]["Z"].is_number());
   const Output text = powdem({"results", "1", "--db", db_});
-  EXPECT_NE(text.out.find("STRENGTH_MPA"), std::string::npos);
+  EXPECT_NE(text.out.find("STRENGTH"), std::string::npos) << text.out;
   const Output c = powdem({"curves", "1", "--db", db_, "--out", dir_->file("curves")});
   ASSERT_EQ(c.code, 0) << c.err;
   EXPECT_TRUE(fs::exists(dir_->file("curves/replica-0000.csv")));
@@ -158,6 +158,48 @@ TEST_F(Report, ResultsAndCurvesFromTheDatabaseFile) {
   EXPECT_NE(w.out.find(" MPa"), std::string::npos) << w.out;
   EXPECT_EQ(powdem({"weibull", "99", "--db", db_}).code, 4);
   EXPECT_EQ(powdem({"weibull", "1", "--db", dir_->file("missing.db")}).code, 1);
+}
+
+// `results --db` takes its columns from the view `<test>_replicas` as powdemd does: the same
+// answer, text and JSON, as the coordinator's `results`, for the crush jobs of the study and
+// for a tiny compact job run here by a real powdemd and worker on a copy of the database.
+TEST_F(Report, ResultsFromTheDatabaseFileEqualTheCoordinators) {
+  TempDir dir;
+  for (const std::string ext : {"", "-wal", "-shm"})
+    if (fs::exists(db_ + ext)) fs::copy_file(db_ + ext, dir.file("powdem.db") + ext);
+  Coordinator co{dir, {"--heartbeat-ms", "200", "--liveness", "5"}};
+  ASSERT_TRUE(wait_ready(co.endpoint, 10)) << read_file(co.log);
+  Process worker({POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1", "--heartbeat-ms", "200", "--name", "w"},
+                 dir.file("w.log"), {{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
+  auto client = [&](std::vector<std::string> args) {
+    args.insert(args.begin(), {POWDEM_PATH, "--server", co.endpoint});
+    return run(args);
+  };
+  // 4 samples of 50 particles compacted from 0.2 to 0.32 (as test_compact_service.cpp).
+  const json spec = {{"name", "compact results"}, {"test", "compact"}, {"bond_state", "agglomerate"},
+                     {"diameter", 1e-7}, {"particles", 50}, {"replicas", 1}, {"seed", 5},
+                     {"sample", {{"packing_particles", 2000}}},
+                     {"numerics", {{"preset", "fast"}, {"curve_points", 10}}},
+                     {"compact", {{"samples", 4}, {"packing_density", 0.2}, {"final_density", 0.32}}}};
+  const Output sub = client({"submit", dir.write("compact.json", spec.dump()), "--json"});
+  ASSERT_EQ(sub.code, 0) << sub.err;
+  const std::string compact = json::parse(sub.out)["job"].dump();
+  const Output w = client({"wait", compact, "--timeout", "240"});
+  ASSERT_EQ(w.code, 0) << w.err << read_file(co.log) << read_file(dir.file("w.log"));
+  for (const std::string& job : std::vector<std::string>{"1", "2", compact}) {
+    SCOPED_TRACE("job " + job);
+    const Output cj = client({"results", job, "--json"}), dj = powdem({"results", job, "--db", co.db, "--json"});
+    ASSERT_EQ(cj.code, 0) << cj.err;
+    ASSERT_EQ(dj.code, 0) << dj.err;
+    EXPECT_EQ(json::parse(dj.out), json::parse(cj.out));
+    const Output ct = client({"results", job}), dt = powdem({"results", job, "--db", co.db});
+    ASSERT_EQ(dt.code, 0) << dt.err;
+    EXPECT_EQ(dt.out, ct.out);
+    const bool is_compact = job == compact;
+    EXPECT_EQ(dt.out.find("STRESS_AXIAL") != std::string::npos, is_compact) << dt.out;
+    EXPECT_EQ(dt.out.find("STRENGTH") != std::string::npos, !is_compact) << dt.out;
+  }
+  EXPECT_EQ(powdem({"results", "99", "--db", co.db}).code, 4);
 }
 
 TEST(ReportStudy, BadPointIsRefusedNamingThePointAndTheField) {
