@@ -124,7 +124,7 @@ std::string compaction_section(DbReader& db, const std::vector<long long>& job_i
   write_text(dat / "compaction.csv", csv.str());
   c.plot("compaction", body.str(), 720, 560);
   return "<h2>Closed-die compaction</h2>\n" + table.str() +
-         "<figure><a href=\"figures/compaction.svg\"><img src=\"figures/compaction.png\" alt=\"compaction curves\"></a>"
+         "<figure><a href=\"figures/compaction.svg\"><img style=\"width:720px\" src=\"figures/compaction.png\" alt=\"compaction curves\"></a>"
          "<figcaption>Axial stress (virial of the contact forces, averaged over each curve interval) against the "
          "relative density of the periodic volume element, closed die (x and y fixed), one line per replica, one "
          "colour per job (the paper's Section 5). Means over the replicas in the table; stresses at 0.5 / 0.55 / 0.6 "

@@ -73,11 +73,18 @@ void write_index(const std::string& db_file, const std::string& title, std::size
        "td:nth-child(2),th{text-align:left}th{background:#eef}figure{display:inline-block;margin:0.5em;vertical-align:top}"
        "figcaption{font-size:0.85em;max-width:640px}img{border:1px solid #ddd;width:560px}.warn{color:#a33}</style></head><body>\n"
     << "<h1>" << html(title) << "</h1>\n<p>Database <code>" << html(fs::absolute(db_file).string()) << "</code>, "
-    << job_count << " job(s), generated " << when
-    << ". Strengths in MPa; the CSV files give every number in SI units (Pa, m): "
-       "<a href=\"jobs.csv\">jobs.csv</a>, <a href=\"weibull-points.csv\">weibull-points.csv</a>, "
-       "<a href=\"size-scaling.csv\">size-scaling.csv</a>. Replicas that failed or flagged themselves not "
-       "quasi-static are excluded from every fit and counted.</p>\n";
+    << job_count << " job(s), generated " << when << ". ";
+  // The CSVs of the sections shown (a report of compaction jobs only has no strengths).
+  if (!conditions.empty())
+    h << "Strengths in MPa; the CSV files give every number in SI units (Pa, m): "
+         "<a href=\"jobs.csv\">jobs.csv</a>, <a href=\"weibull-points.csv\">weibull-points.csv</a>, "
+         "<a href=\"size-scaling.csv\">size-scaling.csv</a>"
+      << (compaction.empty() ? "" : ", <a href=\"data/compaction.csv\">data/compaction.csv</a>")
+      << ". Replicas that failed or flagged themselves not quasi-static are excluded from every fit and counted.";
+  else if (!compaction.empty())
+    h << "Stresses in MPa; <a href=\"data/compaction.csv\">data/compaction.csv</a> gives every number in SI units "
+         "(Pa).";
+  h << "</p>\n";
   h << conditions;
   if (!warnings.empty()) {
     h << "<h2>Warnings</h2><ul class=\"warn\">";
