@@ -3,6 +3,7 @@
 // for aggregates on a second axis.
 #include <map>
 #include <sstream>
+#include <utility>
 #include "powdem/io/curve_csv.hpp"
 #include "report_common.hpp"
 
@@ -12,7 +13,7 @@ using nlohmann::json;
 
 std::string curves_section(DbReader& db, const std::vector<JobData>& data, Context& c) {
   const fs::path& dat = c.dat;
-  std::map<long long, std::string> curve_of;
+  std::map<long long, std::pair<std::string, bool>> curve_of;  // job -> stem, with breaks
   for (const JobData& d : data) {
     if (d.median_index < 0) continue;
     std::string csv;
@@ -63,17 +64,24 @@ std::string curves_section(DbReader& db, const std::vector<JobData>& data, Conte
            << ", \\\n     '' skip 1 using 1:3 axes x1y2 with lines lw 1.5 dt 4 lc rgb '#4f8a3a' title "
            << gp_quote("shear breaks (" + fmt(shear, "%.0f") + ")");
     c.plot(stem, body.str(), 640, breaks ? 480 : 440);
-    curve_of[d.job] = stem;
+    curve_of[d.job] = {stem, breaks};
   }
   if (curve_of.empty()) return {};
   std::ostringstream h;
   h << "<h2>Typical stress-strain curves</h2>\n";
-  for (const auto& [job, stem] : curve_of)
+  for (const auto& [job, figure] : curve_of) {
+    const auto& [stem, breaks] = figure;
     h << "<figure><a href=\"figures/" << stem << ".svg\"><img src=\"figures/" << stem << ".png\" alt=\"curve job " << job
-      << "\"></a><figcaption>Job " << job << ": the replica nearest the median strength; for aggregates, the bridge "
-      << "breaks by mode (tensile, shear; Eq. 7) cumulated from the start on the right axis, their totals in the key "
-      << "(Figs. 3a, 4a, 5a). Data: <a href=\"data/" << stem << ".csv\">" << stem << ".csv</a> (breaks per curve "
-      << "interval), data/" << stem << "-breaks.csv (cumulated).</figcaption></figure>\n";
+      << "\"></a><figcaption>Job " << job << ": the replica nearest the median strength"
+      << (breaks ? ", with the bridge breaks by mode (tensile, shear; Eq. 7) cumulated from the start on the right "
+                   "axis, their totals in the key"
+                 : ", no bridge break in the curve")
+      << " (Figs. 3a, 4a, 5a). Data: <a href=\"data/" << stem << ".csv\">" << stem << ".csv</a>";
+    if (breaks)
+      h << " (breaks per curve interval), <a href=\"data/" << stem << "-breaks.csv\">" << stem
+        << "-breaks.csv</a> (cumulated)";
+    h << ".</figcaption></figure>\n";
+  }
   return h.str();
 }
 
