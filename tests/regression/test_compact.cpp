@@ -184,13 +184,14 @@ TEST(CompactAggregate, ClosedDieRaisesDensityAndAxialStress100nm) {
 }
 
 // Samples that never touch each other carry no load, so no bridge may break while the cell
-// is compacted around them. DISABLED until the engine adds the cell's affine velocity to the
-// contact kinematics (docs/COMPACTION.md, "Known limitation"): set_box moves the positions
-// affinely, the contact histories advance with the particles' own velocities only, so an
-// aggregate that keeps its shape accumulates a spurious tangential bridge displacement of the
-// order of the cell strain times the bridge length. Measured (8 x 100 aggregates, 100 nm,
-// density 0.10 -> 0.15, no inter-sample contact): 1808 of 1904 bridges broken.
-TEST(CompactAggregate, DISABLED_FreeAggregatesKeepTheirBridgesInACompactingCell) {
+// is compacted around them. This holds only because the engine adds the cell's affine
+// velocity to the pair kinematics (System::set_strain_rate): without it set_box moves the
+// positions affinely while the contact histories advance with the particles' own velocities,
+// and an aggregate that keeps its shape accumulates a spurious tangential bridge displacement
+// of the order of the cell strain times the bridge length. Measured without it (8 x 100
+// aggregates, 100 nm, density 0.10 -> 0.15, no inter-sample contact): 1808 of 1904 bridges
+// broken (docs/COMPACTION.md).
+TEST(CompactAggregate, FreeAggregatesKeepTheirBridgesInACompactingCell) {
   auto spec = small_spec(scene::BondState::Aggregate);
   spec.compact.packing_density = 0.10;
   spec.compact.final_density = 0.12;

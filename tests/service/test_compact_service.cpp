@@ -110,9 +110,12 @@ TEST(CompactService, JobRunsStoresItsCurvesAndRefusesWeibull) {
     EXPECT_LT(rho_end, kFinalDensity + 0.01);  // stops at the first step past it
     EXPECT_DOUBLE_EQ(r["D"].get<double>(), rho_end);
     EXPECT_DOUBLE_EQ(r["stress_axial"].get<double>(), cols.at("stress_axial").back());
-    EXPECT_GT(r["stress_axial"].get<double>(), 0.0);
-    EXPECT_NEAR(r["lateral_ratio"].get<double>(), cols.at("stress_lateral").back() / cols.at("stress_axial").back(),
-                1e-12);
+    // At 0.32 the samples only begin to touch: the sign of the axial virial stress is set by
+    // adhesion (tensile, ~1 kPa) against contact repulsion, so it is not asserted here (the
+    // regression tests compact to 0.5-0.6, where it is). lateral_ratio is 0 without a
+    // compressive axial stress (result.schema.json).
+    const double axial = cols.at("stress_axial").back(), lateral = cols.at("stress_lateral").back();
+    EXPECT_NEAR(r["lateral_ratio"].get<double>(), axial > 0.0 ? lateral / axial : 0.0, 1e-12);
     EXPECT_DOUBLE_EQ(r["heterogeneity"].get<double>(), cols.at("heterogeneity").back());
     EXPECT_TRUE(r.value("stress_at_050", json()).is_null());  // 0.5 not reached
     // Monotone densification: each row denser than the one before.

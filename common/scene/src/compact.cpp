@@ -90,10 +90,11 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
   const double shrink = std::exp(-rate * out.time_step);
   if (!(shrink < 1.0) || !(shrink > 0.0))
     throw std::invalid_argument("compaction: loading rate " + std::to_string(rate) + " 1/s gives no strain per step");
-  // set_box maps the positions; the contact histories advance with the particle velocities
-  // only and so miss the affine relative displacement of every pair. Once the engine can add
-  // the cell's velocity gradient to the pair kinematics (docs/COMPACTION.md, "Known
-  // limitation"), it is set here: sys.set_strain_rate(Vec3(0, 0, -rate)).
+  // set_box maps the positions each step (the cell's affine motion); the particle velocities
+  // are relative to that field, so the engine adds its gradient to every pair's relative
+  // velocity (System::set_strain_rate): a sample carried by the cell sees no spurious
+  // tangential increment, damping or bridge shear (docs/COMPACTION.md).
+  sys.set_strain_rate(dem::Vec3(0.0, 0.0, -rate));
 
   const double Lx = ve.box.x(), Ly = ve.box.y(), Lz0 = ve.box.z(), A = Lx * Ly;
   double Lz = Lz0;
