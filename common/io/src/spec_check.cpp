@@ -231,7 +231,9 @@ void fill_defaults(const json& root, const json& schema_in, json& value, const s
       continue;
     if (!value.contains(key)) {
       if (sub.contains("default")) value[key] = sub["default"];
-      else if (resolve(root, sub).value("type", "") == "object") value[key] = json::object();
+      // An absent opt-in block whose schema requires fields (e.g. `adaptive`) stays absent.
+      else if (resolve(root, sub).value("type", "") == "object" && !resolve(root, sub).contains("required"))
+        value[key] = json::object();
       else continue;
     }
     fill_defaults(root, sub, value[key], here, fill, test);
