@@ -79,7 +79,7 @@ w("|---|---|---|---|")
 sizes = reports["sizes"]
 # 1-2: agglomerate size exponent, with and without friction.
 for key, label, paper, src in (("agglomerate, mu = 0.5", "mu = 0.5", 1.2, "sizes"), ("agglomerate, mu = 0", "mu = 0", 1.1, "mu0")):
-    rows = [g for g in scaling.get(src, []) if g["group"].startswith(key)]
+    rows = [g for g in scaling.get(src, []) if g["group"] == key or g["group"].startswith(key + ",")]
     if not rows or not math.isfinite(fnum(rows[0]["exponent"])):
         w(f"| 1 | agglomerates ({label}): sigma_0 ~ (2R)^-n, n ~ {paper} | not run | - |")
         continue
