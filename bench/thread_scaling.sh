@@ -1,0 +1,40 @@
+#!/usr/bin/env bash
+# Two threads against one, on an idle host and on a shared one: powdem-bench on the shared
+# 5000-particle sample (bench/lammps/agglomerate_5000.txt), agglomerate and aggregate, with
+# 1 thread, 2 threads fixed (--thread-policy fixed: every step on both threads) and 2 threads
+# adaptive (the engine's default: it may run steps on fewer threads when it measures that to
+# be faster), each without and with --background-load (a child process keeps one core busy).
+# Median of REPEATS runs, the configurations alternated; the load average is printed.
+#   bench/thread_scaling.sh [BUILD_DIR] [STEPS] [REPEATS]
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+build="${1:-build/release}"
+steps="${2:-3000}"
+repeats="${3:-3}"
+bench="$build/bench/powdem-bench"
+sample="$here/lammps/agglomerate_5000.txt"
+median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
+configs=("1 fixed" "2 fixed" "2 adaptive")
+echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+echo "| scene | background load | threads | policy | particle-steps/s (median of $repeats) | min | max | steps per thread count (last run) |"
+echo "|---|---|---|---|---|---|---|---|"
+for scene in agglomerate aggregate; do
+  for bg in "" "--background-load"; do
+    declare -A vals=() used=()
+    for _ in $(seq "$repeats"); do
+      for c in "${configs[@]}"; do
+        set -- $c
+        out=$("$bench" --scene "$scene" --threads "$1" --thread-policy "$2" --steps "$steps" --sample "$sample" $bg --json)
+        vals[$c]+="$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])') "
+        used[$c]=$(echo "$out" | python3 -c 'import json,sys; print(json.dumps(json.load(sys.stdin)["threads_used"]).replace(" ", ""))')
+      done
+    done
+    for c in "${configs[@]}"; do
+      set -- $c
+      v=$(printf '%s\n' ${vals[$c]})
+      printf '| %s | %s | %s | %s | %.3g | %.3g | %.3g | %s |\n' "$scene" "$([ -n "$bg" ] && echo yes || echo no)" "$1" "$2" \
+        "$(echo "$v" | median)" "$(echo "$v" | sort -g | head -1)" "$(echo "$v" | sort -g | tail -1)" "${used[$c]}"
+    done
+  done
+done
+echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
