@@ -36,8 +36,8 @@ python3 - "${res[agglomerate,1]}" "${res[agglomerate,2]}" "${res[aggregate,1]}" 
 import sys
 a1, a2, g1, r1 = map(float, sys.argv[1:])
 print()
-print(f"- two threads / one thread (agglomerate): {a2 / a1:.2f} (target >= 1.8)")
+print(f"- two threads / one thread (agglomerate): {a2 / a1:.2f} (target >= 1.9 on an idle machine; bench/thread_scaling.sh for the shared-host case)")
 print(f"- aggregate cost per step / agglomerate cost per step: {a1 / g1:.2f} (target <= 1.5)")
 print(f"- agglomerate cost / repulsive (Hertz only) cost: {r1 / a1:.2f} (the price of adhesion + friction + rotation)")
-print(f"- one thread vs the LAMMPS reference 4.2e6: {a1 / 4.2e6:.2f}x (target >= 2)")
+print("- against LAMMPS: bench/compare_lammps.sh (both codes in the same run; a quoted figure is not a comparison)")
 PY
