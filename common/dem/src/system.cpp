@@ -224,14 +224,18 @@ int System::threads_last_step() const { return impl_->last_threads; }
 void System::set_box(const Vec3& lo, const Vec3& hi) {
   auto& s = *impl_;
   const Vec3 L0 = s.domain.lengths(), L1 = hi - lo;
-  const bool mapped_build = s.x_at_build.size() == s.particles.size();
+  // With a strain rate set, the build positions follow the map and the rebuild check adds
+  // the strain separately (rebuild_d2). Without, set_box users (packing) keep the plain
+  // displacement test, conservative under strain, and their results bit for bit.
+  const bool mapped_build = s.strain_rate != Vec3::Zero() && s.x_at_build.size() == s.particles.size();
   for (int k = 0; k < 3; ++k) {
     if (!s.domain.periodic[k]) continue;
     const double f = L1[k] / L0[k];
     for (auto& x : s.particles.x) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * f;
-    if (mapped_build)
+    if (mapped_build) {
       for (auto& x : s.x_at_build) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * f;
-    s.scale_since_build[k] *= f;
+      s.scale_since_build[k] *= f;
+    }
   }
   for (int k = 0; k < 3; ++k) {
     s.domain.lo[k] = lo[k];

@@ -134,9 +134,11 @@ class System {
   int threads_last_step() const;   // threads the last step() ran with
 
   // Periodic cells: change the lengths, mapping positions affinely about the lower corner
-  // (imposed homogeneous strain). The positions at the last neighbour build are mapped
-  // with them, so the rebuild check sees the displacements relative to the cell's affine
-  // motion and accounts for the strain since the build separately.
+  // (imposed homogeneous strain). With a strain rate set (below), the positions at the
+  // last neighbour build are mapped with them, so the rebuild check sees the displacements
+  // relative to the cell's affine motion and adds the strain since the build separately
+  // (fewer rebuilds); without, the check compares raw displacements (conservative, and
+  // packing results stay bit for bit those of earlier versions).
   void set_box(const Vec3& lo, const Vec3& hi);
   // Homogeneous deformation rate of the periodic cell, diagonal (1/s), used from the next
   // force evaluation until changed; default zero. The particle velocities are then the
