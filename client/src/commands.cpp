@@ -9,6 +9,7 @@
 #include <vector>
 #include <unistd.h>
 #include "client.hpp"
+#include "report_data.hpp"
 #include "powdem/proto/limits.hpp"
 #include "powdem/io/spec.hpp"
 #include "powdem/io/text_file.hpp"
@@ -166,41 +167,9 @@ int cmd_results(Connection& c, long long job, bool json_out) {
   const json r = c.request("results", {{"job", job}});
   if (json_out) return print_json(r["replicas"]), kOk;
   // The common columns, then the headline fields of the job's test in the order of its view
-  // (crush: strength, strain_at_strength, behaviour, fragments, D, Z), then the error.
-  std::vector<std::string> names = {"index", "seed", "state", "attempts", "worker"};
-  for (const auto& col : r.value("columns", json::array())) names.push_back(col.get<std::string>());
-  names.push_back("wall_time");
-  std::vector<std::vector<std::string>> rows;
-  for (const auto& x : r["replicas"]) {
-    std::vector<std::string> row;
-    for (const auto& n : names) {
-      const json v = x.value(n, json());
-      row.push_back(v.is_number_float() ? num(v, n == "wall_time" ? "%.2f" : "%.4g") : text(v));
-    }
-    rows.push_back(std::move(row));
-  }
-  std::vector<std::size_t> width(names.size());
-  for (std::size_t k = 0; k < names.size(); ++k) {
-    width[k] = names[k].size();
-    for (const auto& row : rows) width[k] = std::max(width[k], row[k].size());
-  }
-  auto line = [&](const std::vector<std::string>& cells, const std::string& last) {
-    std::string out;
-    for (std::size_t k = 0; k < cells.size(); ++k) {
-      out += cells[k];
-      out += std::string(width[k] + 1 - cells[k].size(), ' ');
-    }
-    std::printf("%s%s\n", out.c_str(), last.c_str());
-  };
-  std::vector<std::string> header;
-  for (const auto& n : names) {
-    std::string h = n;
-    for (auto& ch : h) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
-    header.push_back(h);
-  }
-  line(header, "ERROR");
-  std::size_t i = 0;
-  for (const auto& x : r["replicas"]) line(rows[i++], x["error"].is_string() ? x["error"].get<std::string>() : "");
+  // (crush: strength, strain_at_strength, behaviour, fragments, D, Z), then the error: the
+  // same table as `results --db` (report_data.hpp).
+  std::fputs(results_table(r).c_str(), stdout);
   return kOk;
 }
 
