@@ -9,7 +9,9 @@
 #include <set>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
+#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <zmq.hpp>
 #include <sys/types.h>
@@ -113,5 +115,44 @@ nlohmann::json small_spec(int replicas, const std::string& name = "small");
 // The smallest valid crush result (schemas/result.schema.json): the common core and the
 // crush block's headline fields.
 nlohmann::json fake_result(long long seed, double strength);
+
+// A coordinator on a fresh database with real workers that share the suite's packing cache,
+// and the client pointed at it (heartbeats every kPoolBeat ms).
+inline constexpr const char* kPoolBeat = "200";
+struct Pool {
+  TempDir dir;
+  Coordinator co{dir, {"--heartbeat-ms", kPoolBeat, "--liveness", "5"}};
+  std::vector<Process> workers;
+  Pool() { EXPECT_TRUE(wait_ready(co.endpoint, 10)); }
+  Process& add_worker(const std::string& name) {
+    workers.emplace_back(std::vector<std::string>{POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1",
+                                                  "--heartbeat-ms", kPoolBeat, "--name", name},
+                         dir.file(name + ".log"), std::map<std::string, std::string>{{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
+    return workers.back();
+  }
+  Output client(std::vector<std::string> args) const {
+    args.insert(args.begin(), {POWDEM_PATH, "--server", co.endpoint});
+    return run(args);
+  }
+  long long submit(const nlohmann::json& spec) {
+    const Output o = client({"submit", dir.write("spec.json", spec.dump()), "--json"});
+    EXPECT_EQ(o.code, 0) << o.err;
+    return o.code == 0 ? nlohmann::json::parse(o.out)["job"].get<long long>() : -1;
+  }
+  bool wait_for(const std::string& sql, long long at_least, double timeout_s) const {
+    for (double t = 0; t < timeout_s; t += 0.1) {
+      if (query_int(co.db, sql) >= at_least) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return false;
+  }
+  std::string logs() const {
+    std::string all = "--- powdemd\n" + read_file(co.log);
+    for (const auto& f : std::filesystem::directory_iterator(dir.path()))
+      if (f.path().extension() == ".log" && f.path().string() != co.log)
+        all += "--- " + f.path().filename().string() + "\n" + read_file(f.path().string());
+    return all;
+  }
+};
 
 }  // namespace powdem::test

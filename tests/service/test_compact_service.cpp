@@ -15,32 +15,6 @@ namespace {
 
 using nlohmann::json;
 
-constexpr const char* kBeat = "200";
-
-// The pattern of test_e2e.cpp: a coordinator on a fresh database, real workers sharing the
-// suite's packing cache.
-struct Pool {
-  TempDir dir;
-  Coordinator co{dir, {"--heartbeat-ms", kBeat, "--liveness", "5"}};
-  std::vector<Process> workers;
-  Pool() { EXPECT_TRUE(wait_ready(co.endpoint, 10)); }
-  void add_worker(const std::string& name) {
-    workers.emplace_back(std::vector<std::string>{POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1",
-                                                  "--heartbeat-ms", kBeat, "--name", name},
-                         dir.file(name + ".log"), std::map<std::string, std::string>{{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
-  }
-  Output client(std::vector<std::string> args) const {
-    args.insert(args.begin(), {POWDEM_PATH, "--server", co.endpoint});
-    return run(args);
-  }
-  std::string logs() const {
-    std::string all = "--- powdemd\n" + read_file(co.log);
-    for (const auto& f : std::filesystem::directory_iterator(dir.path()))
-      if (f.path().extension() == ".log" && f.path().string() != co.log)
-        all += "--- " + f.path().filename().string() + "\n" + read_file(f.path().string());
-    return all;
-  }
-};
 
 constexpr double kFinalDensity = 0.32;
 constexpr int kCurvePoints = 20;

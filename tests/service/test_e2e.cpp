@@ -15,42 +15,6 @@ using nlohmann::json;
 
 constexpr const char* kBeat = "200";
 
-struct Pool {
-  TempDir dir;
-  Coordinator co{dir, {"--heartbeat-ms", kBeat, "--liveness", "5"}};
-  std::vector<Process> workers;
-  Pool() { EXPECT_TRUE(wait_ready(co.endpoint, 10)); }
-  Process& add_worker(const std::string& name) {
-    workers.emplace_back(std::vector<std::string>{POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1",
-                                                  "--heartbeat-ms", kBeat, "--name", name},
-                         dir.file(name + ".log"), std::map<std::string, std::string>{{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
-    return workers.back();
-  }
-  Output client(std::vector<std::string> args) const {
-    args.insert(args.begin(), {POWDEM_PATH, "--server", co.endpoint});
-    return run(args);
-  }
-  long long submit(const json& spec) {
-    const Output o = client({"submit", dir.write("spec.json", spec.dump()), "--json"});
-    EXPECT_EQ(o.code, 0) << o.err;
-    return o.code == 0 ? json::parse(o.out)["job"].get<long long>() : -1;
-  }
-  bool wait_for(const std::string& sql, long long at_least, double timeout_s) const {
-    for (double t = 0; t < timeout_s; t += 0.1) {
-      if (query_int(co.db, sql) >= at_least) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    return false;
-  }
-  std::string logs() const {
-    std::string all = "--- powdemd\n" + read_file(co.log);
-    for (const auto& f : std::filesystem::directory_iterator(dir.path()))
-      if (f.path().extension() == ".log" && f.path().string() != co.log)
-        all += "--- " + f.path().filename().string() + "\n" + read_file(f.path().string());
-    return all;
-  }
-};
-
 json spec(int replicas, int particles = 300) {
   json s = small_spec(replicas, "e2e");
   s["particles"] = particles;

@@ -96,12 +96,6 @@ std::string curve_csv(const scene::CompactResult& r) {
   return format_curve_csv(t);
 }
 
-std::string density_tag(double density) {
-  char b[32];
-  std::snprintf(b, sizeof b, "rho%.4f", density);
-  return b;
-}
-
 }  // namespace
 
 nlohmann::json compact_default_spec() { return compact_spec_to_json(scene::CompactSpec{}); }
@@ -122,7 +116,7 @@ ReplicaOutput run_compact(const json& spec_json, const ReplicaOptions& options, 
     obs.snapshot = [&](double density, const dem::System& sys, const scene::VolumeElement&) {
       const bool final =
           density >= spec.compact.final_density || std::find(snaps.begin(), snaps.end(), density) == snaps.end();
-      detail::write_snapshot(options.out_dir, final ? "final" : density_tag(density), sys);
+      detail::write_snapshot(options.out_dir, final ? "final" : "rho" + detail::strain_tag(density), sys);
     };
   }
   scene::CompactResult r;
