@@ -1,8 +1,13 @@
 // `powdem run`: the embedded default. A private coordinator and N local workers as child
-// processes on an ipc:// endpoint, the database in the current folder; runs one job to the
-// end, prints the Weibull summary and where the results are, stops the children.
-#include <fstream>
+// processes on an ipc:// endpoint (LocalPool, pool.hpp), the database in the current
+// folder; runs one job to the end, prints the Weibull summary (or the headline means of a
+// test without a strength) and where the results are, stops the children. `powdem study
+// run` (study.cpp) runs a whole study on one such pool.
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <fstream>
+#include <optional>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +17,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 #include "client.hpp"
+#include "pool.hpp"
+#include "report_data.hpp"
 #include "powdem/io/spec.hpp"
 #include "powdem/io/text_file.hpp"
 
@@ -51,7 +58,7 @@ class Children {
       for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
       args.push_back(nullptr);
       ::execvp(args[0], args.data());
-      std::fprintf(stderr, "powdem run: cannot start %s\n", args[0]);
+      std::fprintf(stderr, "powdem: cannot start %s\n", args[0]);
       ::_exit(127);
     }
     pids_.push_back(pid);
@@ -114,65 +121,69 @@ std::string last_lines(const std::string& path, std::size_t n) {
 
 }  // namespace
 
-int cmd_run(const RunOptions& options) {
-  const json spec = read_spec_file(options.spec_file);
-  const std::string endpoint = "ipc://" + (fs::temp_directory_path() / ("powdem-run-" + std::to_string(::getpid()))).string();
-  const std::string log = "powdem-run.log";
+struct LocalPool::Impl {
+  std::string endpoint, log, who;
+  Children children;
+  std::optional<Connection> connection;
+};
+
+LocalPool::LocalPool(const std::string& db, int workers, int threads, const std::string& log, const std::string& who)
+    : impl_(std::make_unique<Impl>()) {
+  auto& s = *impl_;
+  s.endpoint = "ipc://" + (fs::temp_directory_path() / ("powdem-run-" + std::to_string(::getpid()))).string();
+  s.log = log;
+  s.who = who;
+  g_interrupted = false;
   std::signal(SIGINT, on_interrupt);
   std::signal(SIGTERM, on_interrupt);
-  Children children;
-  children.spawn({find_program("powdemd", "server"), "--bind", endpoint, "--db", options.db, "--heartbeat-ms", "500"}, log);
-  for (int i = 0; i < options.workers; ++i)
-    children.spawn({find_program("powdem-worker", "worker"), "--connect", endpoint, "--threads",
-                    std::to_string(options.threads), "--heartbeat-ms", "500", "--name", "local-" + std::to_string(i + 1)},
-                   log);
-  std::fprintf(stderr, "powdem run: coordinator and %d workers on %s (database %s, log %s)\n", options.workers,
-               endpoint.c_str(), options.db.c_str(), log.c_str());
+  s.children.spawn({find_program("powdemd", "server"), "--bind", s.endpoint, "--db", db, "--heartbeat-ms", "500"}, log);
+  for (int i = 0; i < workers; ++i)
+    s.children.spawn({find_program("powdem-worker", "worker"), "--connect", s.endpoint, "--threads",
+                      std::to_string(threads), "--heartbeat-ms", "500", "--name", "local-" + std::to_string(i + 1)},
+                     log);
+  std::fprintf(stderr, "%s: coordinator and %d workers on %s (database %s, log %s)\n", who.c_str(), workers,
+               s.endpoint.c_str(), db.c_str(), log.c_str());
   ConnectionOptions co;
-  co.server = endpoint;
+  co.server = s.endpoint;
   co.timeout_ms = 2000;
-  Connection c(co);
-  long long job = 0;
+  s.connection.emplace(co);
+}
+
+LocalPool::~LocalPool() { stop(); }
+
+json LocalPool::first_request(const std::string& op, const json& args) {
+  auto& s = *impl_;
   std::string gone;
   for (int attempt = 0;; ++attempt) {
-    // A coordinator that could not start (database not creatable, held by another
-    // coordinator) is reported at once with its last log lines, not as "no answer".
-    if (children.any_exited(gone)) {
-      const std::string why = last_lines(log, 2);
-      children.stop();
-      throw ClientError(kError, gone + " exited before the job was submitted: " + why + " (see " + log + ")");
+    if (s.children.any_exited(gone)) {
+      const std::string why = last_lines(s.log, 2);
+      s.children.stop();
+      throw ClientError(kError, gone + " exited before the work was submitted: " + why + " (see " + s.log + ")");
     }
     try {
-      job = c.request("submit", {{"spec", spec}})["job"].get<long long>();
-      break;
+      return s.connection->request(op, args);
     } catch (const ClientError& e) {
       if (e.code != kUnreachable || attempt >= 10) throw;
     }
   }
-  std::fprintf(stderr, "powdem run: job %lld, %d replicas\n", job, spec.value("replicas", 1));
-  json status;
-  std::string last_line;
-  const bool tty = ::isatty(STDERR_FILENO);
-  while (true) {
-    if (g_interrupted) {
-      c.request("cancel", {{"job", job}});
-      std::fprintf(stderr, "\npowdem run: interrupted, job %lld cancelled\n", job);
-      return kCancelled;
-    }
-    if (children.any_exited(gone)) throw ClientError(kError, gone + " exited early: see " + log);
-    status = c.request("status", {{"job", job}});
-    const bool finished = status["state"] != "queued" && status["state"] != "running";
-    const std::string line = status["state"].get<std::string>() + std::to_string(status["done"].get<long long>()) +
-                             "/" + std::to_string(status["failed"].get<long long>());
-    if (tty || line != last_line || finished) draw_progress(status, tty);
-    last_line = line;
-    if (finished) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(250));
-  }
-  if (tty) std::fprintf(stderr, "\n");
-  const fs::path out = options.out_dir.empty() ? fs::path("powdem-job-" + std::to_string(job)) : fs::path(options.out_dir);
+}
+
+Connection& LocalPool::connection() { return *impl_->connection; }
+
+void LocalPool::check_children() {
+  std::string gone;
+  if (impl_->children.any_exited(gone)) throw ClientError(kError, gone + " exited early: see " + impl_->log);
+}
+
+bool LocalPool::interrupted() const { return g_interrupted; }
+
+void LocalPool::stop() { impl_->children.stop(); }
+
+std::string write_job_outputs(Connection& c, long long job, const json& status, const std::string& dir) {
+  const fs::path out(dir);
   fs::create_directories(out / "curves");
-  const json results = c.request("results", {{"job", job}})["replicas"];
+  const json reply = c.request("results", {{"job", job}});
+  const json& results = reply["replicas"];
   write_file(out / "results.json", results.dump(2) + "\n");
   // The reply is a named object: `for (x : c.request(...)["curves"])` iterated a reference
   // into a temporary that died at the end of the range initialiser (a range-for extends the
@@ -184,16 +195,75 @@ int cmd_run(const RunOptions& options) {
     std::snprintf(name, sizeof name, "replica-%04lld.csv", x["index"].get<long long>());
     write_file(out / "curves" / name, x["csv"].get<std::string>());
   }
-  std::printf("job %lld: %s, %lld/%lld replicas done, %lld failed\n", job, status["state"].get<std::string>().c_str(),
-              status["done"].get<long long>(), status["replicas"].get<long long>(), status["failed"].get<long long>());
-  try {
-    const json w = c.request("weibull", {{"job", job}});
-    write_file(out / "weibull.json", w.dump(2) + "\n");
-    std::printf("%s\n", weibull_text(w).c_str());
-  } catch (const ClientError& e) {
-    std::printf("no Weibull fit: %s\n", e.what());
+  char line[256];
+  std::snprintf(line, sizeof line, "job %lld: %s, %lld/%lld replicas done, %lld failed\n", job,
+                status["state"].get<std::string>().c_str(), status["done"].get<long long>(),
+                status["replicas"].get<long long>(), status["failed"].get<long long>());
+  std::string text = line;
+  std::vector<std::string> columns;
+  for (const auto& col : reply.value("columns", json::array())) columns.push_back(col.get<std::string>());
+  if (std::find(columns.begin(), columns.end(), "strength") != columns.end()) {
+    try {
+      const json w = c.request("weibull", {{"job", job}});
+      write_file(out / "weibull.json", w.dump(2) + "\n");
+      text += weibull_text(w) + "\n";
+    } catch (const ClientError& e) {
+      text += std::string("no Weibull fit: ") + e.what() + "\n";
+    }
+    return text;
   }
-  children.stop();
+  // A test without a scalar strength (compact): the mean of each numeric headline column
+  // over the finished replicas, stresses in MPa.
+  std::string means;
+  long long n = 0;
+  for (const auto& r : results) n += r["state"] == "done";
+  for (const auto& col : columns) {
+    double sum = 0;
+    long long k = 0;
+    for (const auto& r : results)
+      if (r["state"] == "done" && r.value(col, json()).is_number()) sum += r[col].get<double>(), ++k;
+    if (k == 0) continue;
+    char b[96];
+    const bool pa = pascal_column(col);
+    std::snprintf(b, sizeof b, "%s%s %.4g%s", means.empty() ? "" : ", ", col.c_str(), (pa ? 1e-6 : 1.0) * sum / double(k),
+                  pa ? " MPa" : "");
+    means += b;
+  }
+  text += "job " + std::to_string(job) + ": " + reply.value("test", std::string("this test")) +
+          " has no scalar strength (no Weibull fit); means over " + std::to_string(n) + " finished replicas: " +
+          (means.empty() ? "-" : means) + "\n";
+  return text;
+}
+
+int cmd_run(const RunOptions& options) {
+  const json spec = read_spec_file(options.spec_file);
+  LocalPool pool(options.db, options.workers, options.threads, "powdem-run.log", "powdem run");
+  Connection& c = pool.connection();
+  const long long job = pool.first_request("submit", {{"spec", spec}})["job"].get<long long>();
+  std::fprintf(stderr, "powdem run: job %lld, %d replicas\n", job, spec.value("replicas", 1));
+  json status;
+  std::string last_line;
+  const bool tty = ::isatty(STDERR_FILENO);
+  while (true) {
+    if (pool.interrupted()) {
+      c.request("cancel", {{"job", job}});
+      std::fprintf(stderr, "\npowdem run: interrupted, job %lld cancelled\n", job);
+      return kCancelled;
+    }
+    pool.check_children();
+    status = c.request("status", {{"job", job}});
+    const bool finished = status["state"] != "queued" && status["state"] != "running";
+    const std::string line = status["state"].get<std::string>() + std::to_string(status["done"].get<long long>()) +
+                             "/" + std::to_string(status["failed"].get<long long>());
+    if (tty || line != last_line || finished) draw_progress(status, tty);
+    last_line = line;
+    if (finished) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  }
+  if (tty) std::fprintf(stderr, "\n");
+  const std::string out = options.out_dir.empty() ? "powdem-job-" + std::to_string(job) : options.out_dir;
+  std::fputs(write_job_outputs(c, job, status, out).c_str(), stdout);
+  pool.stop();
   std::printf("results: %s/results.json, %s/curves/, database %s (sqlite3 %s \"SELECT * FROM finished_replicas WHERE job_id=%lld\")\n",
               out.c_str(), out.c_str(), options.db.c_str(), options.db.c_str(), job);
   return exit_for_state(status);

@@ -26,6 +26,10 @@ std::string num(const json& v, const char* fmt, double scale = 1.0) {
 std::string text(const json& v) { return v.is_string() ? v.get<std::string>() : v.is_null() ? "-" : v.dump(); }
 }  // namespace
 
+bool pascal_column(const std::string& name) {
+  return name == "strength" || name == "rumpf" || name.rfind("stress", 0) == 0 || name.rfind("pressure", 0) == 0;
+}
+
 std::string results_table(const json& reply) {
   std::vector<std::string> names = {"index", "seed", "state", "attempts", "worker"};
   for (const auto& col : reply.value("columns", json::array())) names.push_back(col.get<std::string>());
@@ -35,13 +39,14 @@ std::string results_table(const json& reply) {
     std::vector<std::string> row;
     for (const auto& n : names) {
       const json v = x.value(n, json());
-      row.push_back(v.is_number_float() ? num(v, n == "wall_time" ? "%.2f" : "%.4g") : text(v));
+      if (v.is_number() && pascal_column(n)) row.push_back(num(v, "%.4g", 1e-6));  // MPa
+      else row.push_back(v.is_number_float() ? num(v, n == "wall_time" ? "%.2f" : "%.4g") : text(v));
     }
     rows.push_back(std::move(row));
   }
   std::vector<std::size_t> width(names.size());
   for (std::size_t k = 0; k < names.size(); ++k) {
-    width[k] = names[k].size();
+    width[k] = names[k].size() + (pascal_column(names[k]) ? 4 : 0);  // header NAME_MPa
     for (const auto& row : rows) width[k] = std::max(width[k], row[k].size());
   }
   std::string out;
@@ -53,6 +58,7 @@ std::string results_table(const json& reply) {
   for (const auto& n : names) {
     std::string h = n;
     for (auto& ch : h) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+    if (pascal_column(n)) h += "_MPa";
     header.push_back(h);
   }
   line(header, "ERROR");

@@ -33,9 +33,13 @@ struct JobData {
 
 JobData load_job(DbReader& db, long long job);
 
+// A headline column in Pa (JSON and the database keep Pa; text tables show MPa): the
+// strength, the Rumpf estimate, and every stress_* or pressure* column.
+bool pascal_column(const std::string& name);
+
 // The text table of `powdem results` from a reply {columns, replicas} (DbReader::results, or
 // the coordinator's answer): the common columns, the test view's columns in its order, the
-// error; numbers as client/src/commands.cpp cmd_results prints them (%.4g, wall time %.2f).
+// error; numbers %.4g (stresses in MPa, header NAME_MPa), wall time %.2f.
 std::string results_table(const nlohmann::json& reply);
 
 // `results|weibull|curves JOB --db FILE`.

@@ -1,20 +1,20 @@
 #include "study.hpp"
 
 #include <algorithm>
-#include <array>
 #include <cstdlib>
-#include <sys/wait.h>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <thread>
 #include <valijson/adapters/nlohmann_json_adapter.hpp>
 #include <valijson/schema.hpp>
 #include <valijson/schema_parser.hpp>
 #include <valijson/validation_results.hpp>
 #include <valijson/validator.hpp>
 #include "client.hpp"
+#include "pool.hpp"
 #include "db_read.hpp"
 #include "powdem/analysis/weibull_scaling.hpp"
 #include "powdem/io/spec.hpp"
@@ -99,15 +99,6 @@ json table_record(const std::string& db_file, const std::string& id_or_name) {
   DbReader db(db_file);
   return db.study(id_or_name);
 }
-void write_records(const std::string& db_file, const json& records) {
-  const std::string path = study_record_path(db_file), tmp = path + ".tmp";
-  {
-    std::ofstream f(tmp);
-    if (!(f << records.dump(2) << "\n")) throw ClientError(kError, tmp + ": cannot write");
-  }
-  fs::rename(tmp, path);  // atomic: a reader never sees half a file
-}
-
 }  // namespace
 
 json load_study(const std::string& file) {
@@ -158,17 +149,28 @@ std::vector<StudyPoint> study_points(const json& study) {
 std::string study_record_path(const std::string& db_file) { return db_file + ".studies.json"; }
 
 json find_study_record(const std::string& db_file, const std::string& id_or_file) {
-  const json records = read_records(db_file);
   std::string name = id_or_file;
   if (fs::is_regular_file(id_or_file)) name = load_study(id_or_file)["name"];
+  // The database's studies table first: `study submit` and (since the records file was
+  // retired) `study run` record their studies there, in one id space.
+  const json table = table_record(db_file, name);
+  // Then FILE.studies.json, written by `study run` of earlier versions (its ids were its
+  // own and may repeat those of the table: the table wins, the record says so).
+  const json records = read_records(db_file);
   const json* found = nullptr;
   for (const auto& r : records["studies"])
-    if (std::to_string(r["study"].get<long long>()) == id_or_file || r["name"] == name) found = &r;  // the latest
+    if (std::to_string(r["study"].get<long long>()) == name || r["name"] == name) found = &r;  // the latest
+  if (!table.is_null()) {
+    if (found && (*found)["name"] != table["name"])
+      std::fprintf(stderr, "powdem: study '%s' is study %lld '%s' of the studies table; %s also holds an older record "
+                   "'%s' under that id: ask for it by name\n", id_or_file.c_str(), table["study"].get<long long>(),
+                   table["name"].get<std::string>().c_str(), study_record_path(db_file).c_str(),
+                   (*found)["name"].get<std::string>().c_str());
+    return table;
+  }
   if (found) return *found;
-  // Then the studies a coordinator stored in the database itself (`powdem study submit`).
-  if (json t = table_record(db_file, name); !t.is_null()) return t;
-  throw ClientError(kNotFound, "no study '" + id_or_file + "' in " + study_record_path(db_file) + " or in the studies table of " +
-                                   db_file);
+  throw ClientError(kNotFound, "no study '" + id_or_file + "' in the studies table of " + db_file + " or in " +
+                                   study_record_path(db_file));
 }
 
 namespace {
@@ -271,53 +273,62 @@ json study_status_remote(Connection& c, long long id) {
 int cmd_study_run(const std::string& file, const std::string& db_file, int workers, int threads, bool json_out) {
   const json study = load_study(file);
   const auto points = study_points(study);
-  json records = read_records(db_file);
-  long long id = 1;
-  for (const auto& r : records["studies"]) id = std::max(id, r["study"].get<long long>() + 1);
   const std::string name = study["name"];
-  json record = {{"study", id}, {"name", name}, {"file", fs::absolute(file).string()}, {"sweep", study["sweep"]},
-                 {"points", json::array()}};
-  records["studies"].push_back(record);
-  const std::size_t slot = records["studies"].size() - 1;
+  // One private pool for the whole study, which is submitted as `powdem study submit`
+  // submits it: its points are jobs of the database's studies table (one id space with the
+  // coordinator's studies), queued together so the workers go from one point's replicas to
+  // the next without waiting for a point's last replica.
+  LocalPool pool(db_file, workers, threads, "powdem-study.log", "powdem study");
+  Connection& c = pool.connection();
+  json submitted_points = json::array();
+  for (const auto& p : points) submitted_points.push_back({{"values", p.values}, {"spec", p.spec}});
+  json r;
+  try {
+    r = pool.first_request("study_submit", {{"study", study}, {"points", submitted_points}});
+  } catch (const ClientError& e) {
+    if (e.code == kBadSpec) throw ClientError(e.code, file + ": " + e.what());
+    throw;
+  }
+  const long long id = r["study"].get<long long>();
+  std::vector<long long> jobs;
+  for (const auto& j : r["jobs"]) jobs.push_back(j.get<long long>());
   const fs::path dir = fs::path("powdem-study-" + std::to_string(id));
   fs::create_directories(dir);
-  const std::string self = fs::read_symlink("/proc/self/exe").string();
-  std::fprintf(stderr, "powdem study: study %lld '%s', %zu points, record %s\n", id, name.c_str(), points.size(),
-               study_record_path(db_file).c_str());
+  std::fprintf(stderr, "powdem study: study %lld '%s', %zu points (jobs %lld-%lld), database %s\n", id, name.c_str(),
+               points.size(), jobs.front(), jobs.back(), db_file.c_str());
+  std::vector<bool> ended(jobs.size(), false);
+  std::size_t n_ended = 0;
   int worst = kOk;
-  for (std::size_t k = 0; k < points.size(); ++k) {
-    const fs::path point_dir = dir / ("point-" + std::to_string(k + 1));
-    fs::create_directories(point_dir);
-    const fs::path spec_file = point_dir / "spec.json";
-    std::ofstream(spec_file) << points[k].spec.dump(2) << "\n";
-    std::fprintf(stderr, "powdem study: point %zu/%zu: %s\n", k + 1, points.size(), values_text(points[k].values).c_str());
-    // The same machinery as `powdem run`: a private coordinator and N workers per point.
-    auto q = [](const std::string& s) {
-      std::string o = "'";
-      for (char c : s) o += c == '\'' ? std::string("'\\''") : std::string(1, c);
-      return o + "'";
-    };
-    const std::string cmd = q(self) + " run " + q(spec_file.string()) + " --workers " + std::to_string(workers) +
-                            " --threads " + std::to_string(threads) + " --db " + q(db_file) + " --out " +
-                            q(point_dir.string());
-    FILE* pipe = ::popen(cmd.c_str(), "r");
-    if (!pipe) throw ClientError(kError, "cannot start " + self);
-    std::string out;
-    std::array<char, 512> buffer;
-    while (std::fgets(buffer.data(), buffer.size(), pipe)) out += buffer.data();
-    const int status = ::pclose(pipe);
-    const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : kError;
-    long long job = -1;
-    if (const auto at = out.find("job "); at != std::string::npos) job = std::atoll(out.c_str() + at + 4);
-    if (job <= 0) throw ClientError(rc ? rc : kError, "point " + std::to_string(k + 1) + ": powdem run failed (exit " +
-                                                           std::to_string(rc) + "): " + out);
-    if (!json_out) std::fputs(out.c_str(), stdout);
-    records["studies"][slot]["points"].push_back({{"job", job}, {"values", points[k].values}, {"exit", rc}});
-    write_records(db_file, records);  // after every point: an interrupted study keeps what ran
-    if (rc == kCancelled) return kCancelled;
-    if (rc != kOk) worst = rc;
+  auto terminal = [](const json& st) { return st["state"] != "queued" && st["state"] != "running"; };
+  while (n_ended < jobs.size()) {
+    if (pool.interrupted()) {
+      for (std::size_t k = 0; k < jobs.size(); ++k)
+        if (!ended[k]) c.request("cancel", {{"job", jobs[k]}});
+      std::fprintf(stderr, "powdem study: interrupted, study %lld cancelled (%zu of %zu points had ended)\n", id,
+                   n_ended, jobs.size());
+      return kCancelled;
+    }
+    pool.check_children();
+    for (std::size_t k = 0; k < jobs.size(); ++k) {
+      if (ended[k]) continue;
+      const json st = c.request("status", {{"job", jobs[k]}});
+      if (!terminal(st)) continue;
+      ended[k] = true;
+      ++n_ended;
+      const fs::path point_dir = dir / ("point-" + std::to_string(k + 1));
+      fs::create_directories(point_dir);
+      std::ofstream(point_dir / "spec.json") << points[k].spec.dump(2) << "\n";
+      const std::string text = write_job_outputs(c, jobs[k], st, point_dir.string());
+      std::fprintf(stderr, "powdem study: point %zu/%zu (%s) ended: %zu of %zu points\n", k + 1, points.size(),
+                   values_text(points[k].values).c_str(), n_ended, jobs.size());
+      if (!json_out) std::fputs(text.c_str(), stdout);
+      const int rc = exit_for_state(st);
+      if (rc != kOk && worst == kOk) worst = rc;
+    }
+    if (n_ended < jobs.size()) std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
-  const json status = study_status(db_file, records["studies"][slot]);
+  const json status = study_status_remote(c, id);
+  pool.stop();
   if (json_out) std::cout << status.dump(2) << "\n";
   else std::printf("study %lld: %zu points done; powdem study status %lld --db %s; powdem report --study %lld --db %s --out DIR\n",
                    id, points.size(), id, db_file.c_str(), id, db_file.c_str());

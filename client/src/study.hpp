@@ -1,8 +1,9 @@
 #pragma once
 // Parameter studies (docs/REPORTS.md): schemas/study.schema.json, the points (the Cartesian
-// product of the sweep), their run on the local pool, and the study record
-// DB.studies.json written next to the database file (the coordinator's database is never
-// written by the client).
+// product of the sweep), their run on a local pool (submitted to its coordinator, which
+// records the study in the database's studies table), and their status. Earlier versions
+// of `study run` kept their records in DB.studies.json beside the database; those are
+// still read.
 #include <string>
 #include <vector>
 #include <nlohmann/json.hpp>
@@ -20,7 +21,8 @@ struct StudyPoint {
 std::vector<StudyPoint> study_points(const nlohmann::json& study);
 
 std::string study_record_path(const std::string& db_file);
-// The record of one study by id (a number), name or study file (its name; the latest run).
+// The record of one study by id (a number), name or study file (its name; the latest run):
+// the studies table first, then an older DB.studies.json.
 nlohmann::json find_study_record(const std::string& db_file, const std::string& id_or_file);
 
 // {"study", "name", "points": [...], "size_scaling": [...]} (docs/REPORTS.md).

@@ -61,7 +61,7 @@ class Report : public ::testing::Test {
     return run(args, {}, dir_->path());
   }
   void SetUp() override {
-    ASSERT_EQ(run_->code, 0) << run_->out << run_->err << read_file(dir_->file("powdem-run.log"));
+    ASSERT_EQ(run_->code, 0) << run_->out << run_->err << read_file(dir_->file("powdem-study.log"));
   }
   static TempDir* dir_;
   static std::string db_;
@@ -71,11 +71,19 @@ TempDir* Report::dir_ = nullptr;
 std::string Report::db_;
 Output* Report::run_ = nullptr;
 
-TEST_F(Report, StudyRunRecordsItsPointsNextToTheDatabase) {
-  const json record = json::parse(read_file(db_ + ".studies.json"));
-  ASSERT_EQ(record["studies"].size(), 1u);
-  ASSERT_EQ(record["studies"][0]["points"].size(), 2u);
-  EXPECT_EQ(record["studies"][0]["name"], "tiny");
+TEST_F(Report, StudyRunRecordsItsPointsInTheStudiesTable) {
+  // One id space with the coordinator's studies: the study is a row of the database's
+  // studies table, not a record file beside it.
+  EXPECT_FALSE(fs::exists(db_ + ".studies.json"));
+  const Output l = powdem({"study", "list", "--db", db_, "--json"});
+  ASSERT_EQ(l.code, 0) << l.err;
+  const json list = json::parse(l.out)["studies"];
+  ASSERT_EQ(list.size(), 1u) << list;
+  EXPECT_EQ(list[0]["study"], 1);
+  EXPECT_EQ(list[0]["name"], "tiny");
+  EXPECT_EQ(list[0]["points"], 2);
+  EXPECT_EQ(list[0]["jobs_ended"], 2);
+  EXPECT_EQ(list[0]["source"], "table");
   const Output s = powdem({"study", "status", "1", "--db", db_, "--json"});
   ASSERT_EQ(s.code, 0) << s.err;
   const json status = json::parse(s.out);
@@ -97,6 +105,44 @@ TEST_F(Report, StudyRunRecordsItsPointsNextToTheDatabase) {
   // By name and by study file as well.
   EXPECT_EQ(powdem({"study", "status", "tiny", "--db", db_}).code, 0);
   EXPECT_EQ(powdem({"study", "status", std::string(POWDEM_SCHEMA_DIR) + "/studies/study-tiny.json", "--db", db_}).code, 0);
+}
+
+TEST_F(Report, OlderStudyRecordsAreReadAndTheTableWinsOnAnIdBoth) {
+  // A DB.studies.json as `study run` of earlier versions wrote it, whose study 1 is not the
+  // table's study 1: reached by its name, while the id names the table's study.
+  TempDir d;
+  const std::string db = d.file("copy.db");
+  fs::copy_file(db_, db);
+  {
+    std::ofstream f(db + ".studies.json");
+    f << json{{"studies", json::array({{{"study", 1}, {"name", "older"}, {"points", json::array({{{"job", 2}, {"values", {{"diameter", 2e-7}}}}})}}})}}.dump();
+  }
+  const Output older = run({POWDEM_PATH, "study", "status", "older", "--db", db, "--json"}, {}, d.path());
+  ASSERT_EQ(older.code, 0) << older.err;
+  EXPECT_EQ(json::parse(older.out)["points"].size(), 1u);
+  const Output by_id = run({POWDEM_PATH, "study", "status", "1", "--db", db, "--json"}, {}, d.path());
+  ASSERT_EQ(by_id.code, 0) << by_id.err;
+  EXPECT_EQ(json::parse(by_id.out)["name"], "tiny");
+  EXPECT_NE(by_id.err.find("older"), std::string::npos) << by_id.err;  // says the record is shadowed
+}
+
+TEST_F(Report, ResultsTextShowsStressesInMegapascal) {
+  const Output j = powdem({"results", "1", "--db", db_, "--json"});
+  ASSERT_EQ(j.code, 0) << j.err;
+  const json rows = json::parse(j.out);
+  const Output t = powdem({"results", "1", "--db", db_});
+  ASSERT_EQ(t.code, 0) << t.err;
+  EXPECT_NE(t.out.find("STRENGTH_MPa"), std::string::npos) << t.out;
+  std::istringstream lines(t.out);
+  std::string line;
+  std::getline(lines, line);  // header
+  for (const auto& r : rows) {
+    ASSERT_TRUE(std::getline(lines, line));
+    if (!r["strength"].is_number()) continue;
+    char mpa[32];
+    std::snprintf(mpa, sizeof mpa, " %.4g ", r["strength"].get<double>() * 1e-6);
+    EXPECT_NE(line.find(mpa), std::string::npos) << mpa << " in " << line;
+  }
 }
 
 TEST_F(Report, WritesHtmlFiguresAndCsvEqualToWeibullJson) {
