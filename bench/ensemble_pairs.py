@@ -82,7 +82,7 @@ def main():
             base[group(p)] = p
     print(f"study {study}, database {db_file}; paired against {key} = {base_value}")
     print()
-    print("| " + " | ".join(others) + f" | {key} | n used | sigma_0 MLE (MPa) [95 %] | m MLE [95 %] "
+    print("| " + "".join(o + " | " for o in others) + f"{key} | n used | sigma_0 MLE (MPa) [95 %] | m MLE [95 %] "
           "| paired ratio to baseline [95 %] | pairs | samples moved > 5 % | median steps | sum of wall times (s) |")
     print("|" + "---|" * (len(others) + 9))
     for p in points:
@@ -102,7 +102,7 @@ def main():
         elif b is not None:
             ratio = "baseline"
         cells = [json.dumps(p[k]) if not isinstance(p[k], str) else p[k] for k in others]
-        print("| " + " | ".join(cells) + f" | {p[key]} | {p['n']} | {fmt_ci(p['sigma0'], p['sigma0_ci'], 1e-6)} | "
+        print("| " + "".join(c + " | " for c in cells) + f"{p[key]} | {p['n']} | {fmt_ci(p['sigma0'], p['sigma0_ci'], 1e-6)} | "
               f"{fmt_ci(p['m'], p['m_ci'])} | {ratio} | {pairs} | {moved} | {steps} | {wall:.0f} |")
 
 
