@@ -184,6 +184,15 @@ json DbReader::replicas(long long job) {
   return out;
 }
 
+json DbReader::sections(long long job, long long index) {
+  Statement s(db_, "SELECT json_extract(result, '$.crush.sections') FROM replicas WHERE job_id = ? AND idx = ?");
+  s.bind(1, job);
+  s.bind(2, index);
+  if (!s.step()) return json::array();
+  const json v = parse_or_null(s.value(0));
+  return v.is_array() ? v : json::array();
+}
+
 json DbReader::results(long long job) {
   const std::string test = this->job(job).value("test", std::string());  // not found -> kNotFound
   json columns = json::array();

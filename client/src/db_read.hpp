@@ -39,6 +39,9 @@ class DbReader {
   // Throws ClientError(kNotFound).
   nlohmann::json results(long long job);
   // [{index, csv}] of the job's stored curves.
+  // The plane sections one replica's result stores (result.json "crush.sections"); an empty
+  // array if it has none (another test, an older result).
+  nlohmann::json sections(long long job, long long index);
   nlohmann::json curves(long long job);
   // A study stored by a coordinator (`powdem study submit`; tables studies, study_points,
   // docs/DATABASE.md) by id (digits) or name (the latest of that name), as a record

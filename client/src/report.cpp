@@ -41,7 +41,7 @@ std::vector<std::string> write_report(const std::string& db_file, const std::vec
 
   // The order of the calls is that of the warnings on the page.
   const std::string weibull = report::weibull_section(data, c);
-  const std::string curves = report::curves_section(db, data, c);
+  const std::string curves = report::curves_section(db, data, c) + report::sections_section(db, data, c);
   const std::string compaction = report::compaction_section(db, compacts, c);
   const std::string scaling = report::scaling_section(data, strength_jobs, c);
   const std::string conditions = report::conditions_section(data, strength_jobs, c);

@@ -4,6 +4,7 @@
 // report.cpp puts the sections together; each section is one file:
 //   report_weibull.cpp  Weibull plots (Fig. 6) and weibull-points.csv
 //   report_curves.cpp   typical stress-strain curves (Figs. 3a, 4a, 5a)
+//   report_sections.cpp sections of the typical replica coloured by coordination (Figs. 3b, 4b, 5b)
 //   report_scaling.cpp  sigma_0 against particle size (Fig. 7) and size-scaling.csv
 //   report_compact.cpp  closed-die compaction (Section 5) and data/compaction.csv
 //   report_html.cpp     the conditions table (jobs.csv) and index.html
@@ -53,6 +54,7 @@ struct Context {
 // nothing to show).
 std::string weibull_section(const std::vector<JobData>& data, Context& c);
 std::string curves_section(DbReader& db, const std::vector<JobData>& data, Context& c);
+std::string sections_section(DbReader& db, const std::vector<JobData>& data, Context& c);
 std::string scaling_section(const std::vector<JobData>& data, const std::vector<ReportJob>& jobs, Context& c);
 std::string compaction_section(DbReader& db, const std::vector<long long>& jobs, Context& c);
 std::string conditions_section(const std::vector<JobData>& data, const std::vector<ReportJob>& jobs, Context& c);

@@ -24,6 +24,7 @@ add_library(powdem_io STATIC
   src/sample_file.cpp
   src/vtk.cpp
   src/section_png.cpp
+  src/section_cut.cpp
   src/curve_csv.cpp
   src/curve_plot.cpp
   src/weibull_json.cpp)

@@ -2,6 +2,7 @@
 // (schemas/studies/study-tiny.json: 2 sizes x 3 replicas), then everything is read back
 // from the database file without a coordinator.
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -124,6 +125,39 @@ TEST_F(Report, OlderStudyRecordsAreReadAndTheTableWinsOnAnIdBoth) {
   ASSERT_EQ(by_id.code, 0) << by_id.err;
   EXPECT_EQ(json::parse(by_id.out)["name"], "tiny");
   EXPECT_NE(by_id.err.find("older"), std::string::npos) << by_id.err;  // says the record is shadowed
+}
+
+TEST_F(Report, DrawsTheSectionsOfTheTypicalReplicaFromTheDatabase) {
+  const Output r = powdem({"report", "--study", "1", "--db", db_, "--out", dir_->file("rep-sections")});
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const std::string html = read_file(dir_->file("rep-sections/index.html"));
+  for (int job : {1, 2}) {
+    SCOPED_TRACE(job);
+    const std::string stem = "sections-job" + std::to_string(job);
+    EXPECT_NE(html.find("figures/" + stem + ".png"), std::string::npos);
+    EXPECT_GT(fs::file_size(dir_->file("rep-sections/figures/" + stem + ".png")), 1000u);
+    // The disks of the initial and final sections: cut radii no larger than the particle
+    // radius, and coordinations in [0, 12] (the spec's particles: 2R = 50 nm or 200 nm, the
+    // sizes are those of the packing, within a few per cent of 2R).
+    const double R = job == 1 ? 25e-9 : 100e-9;
+    for (const char* label : {"initial", "final"}) {
+      std::ifstream f(dir_->file("rep-sections/data/" + stem + "-" + label + ".csv"));
+      std::string line;
+      ASSERT_TRUE(std::getline(f, line)) << label;
+      EXPECT_EQ(line, "u_m,v_m,radius_m,coordination");
+      int rows = 0;
+      while (std::getline(f, line)) {
+        double u, v, rho, z;
+        ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf", &u, &v, &rho, &z), 4) << line;
+        EXPECT_GT(rho, 0.0);
+        EXPECT_LE(rho, 1.2 * R) << line;
+        EXPECT_GE(z, 0);
+        EXPECT_LE(z, 12);
+        ++rows;
+      }
+      EXPECT_GT(rows, 5) << label;  // a plane through the centre of a 200-particle sample cuts dozens
+    }
+  }
 }
 
 TEST_F(Report, ResultsTextShowsStressesInMegapascal) {

@@ -14,6 +14,7 @@ add_executable(powdem_format_tests
   test_xyzr_sample.cpp
   test_vtk_csv.cpp
   test_section_png.cpp
+  test_section_cut.cpp
   test_text_file.cpp
   test_weibull_json.cpp)
 target_link_libraries(powdem_format_tests PRIVATE powdem_io GTest::gtest_main powdem_options powdem_warnings)

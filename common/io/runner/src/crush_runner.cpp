@@ -84,24 +84,36 @@ ReplicaOutput run_crush(const json& spec_json, const ReplicaOptions& options, co
   scene::CrushObserver obs;
   if (progress)
     obs.progress = [&](const scene::CrushProgress& p) { return progress({p.strain, p.strain_max, p.steps}); };
-  if (!options.out_dir.empty()) {
-    const auto& snaps = spec.crush.snapshot_strains;
-    obs.snapshot = [&](double strain, const dem::System& sys) {
-      const bool final = strain >= spec.crush.strain_max || std::find(snaps.begin(), snaps.end(), strain) == snaps.end();
+  // The sections through the loading axis (plane x = centroid, coloured by coordination) at
+  // the start and at the end go into the result (crush.sections), whether or not files are
+  // written: the run itself also visits strain 0 (observers only read the state). Files
+  // (VTK, section PNG) only for the strains the spec asks for and the end.
+  const auto& snaps = spec.crush.snapshot_strains;
+  scene::CrushSpec run_spec = spec;
+  run_spec.crush.snapshot_strains.insert(run_spec.crush.snapshot_strains.begin(), 0.0);
+  json sections = json::array();
+  bool first = true;
+  obs.snapshot = [&](double strain, const dem::System& sys) {
+    const bool initial = first;
+    first = false;
+    const bool asked = std::find(snaps.begin(), snaps.end(), strain) != snaps.end();
+    const bool final = !initial && (strain >= spec.crush.strain_max || !asked);
+    if (initial || final) sections.push_back(detail::section_of(sys, initial ? "initial" : "final", strain));
+    if (!options.out_dir.empty() && (asked || final))
       detail::write_snapshot(options.out_dir, final ? "final" : detail::strain_tag(strain), sys);
-    };
-  }
+  };
   scene::CrushResult r;
   detail::SampleSource src;
   detail::guarded([&] {
     src = detail::sample_source(spec);
-    r = src.sample ? scene::crush_particles(spec, *src.sample, obs, /*prepare=*/false)  // as exported: already prepared
-                   : scene::crush_replica(spec, *src.packing, obs);
+    r = src.sample ? scene::crush_particles(run_spec, *src.sample, obs, /*prepare=*/false)  // as exported: already prepared
+                   : scene::crush_replica(run_spec, *src.packing, obs);
   });
   ReplicaOutput out;
   out.result = detail::result_core("crush", spec, core_of(spec, r), src.packing ? &*src.packing : nullptr,
                                    crush_spec_to_json(spec));
   out.result["crush"] = crush_block(r);
+  out.result["crush"]["sections"] = std::move(sections);
   out.curve_csv = curve_csv(r);
   detail::write_outputs(options, out, src.packing ? &r.preparation.sample : nullptr);
   return out;

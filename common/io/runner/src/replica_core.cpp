@@ -4,6 +4,7 @@
 #include "powdem/dem/system.hpp"
 #include "powdem/io/packing_cache.hpp"
 #include "powdem/io/section_png.hpp"
+#include "powdem/io/section_cut.hpp"
 #include "powdem/io/text_file.hpp"
 #include "powdem/io/vtk.hpp"
 #include "powdem/io/xyzr.hpp"
@@ -66,6 +67,13 @@ void write_snapshot(const std::string& dir, const std::string& tag, const dem::S
   so.value_min = 0.0;
   so.value_max = 12.0;
   write_section_png(dir + "/section-" + tag + ".png", p.x, p.r, Z, so);
+}
+
+json section_of(const dem::System& sys, const std::string& label, double strain) {
+  const auto& p = sys.particles();
+  const auto z = sys.coordination();
+  const std::vector<double> Z(z.begin(), z.end());
+  return section_json(section_cut(p.x, p.r, Z, Axis::x), label, strain, "coordination");
 }
 
 json result_core(std::string_view test, const scene::SpecCore& spec, const CoreResult& c, const scene::Packing* packing,

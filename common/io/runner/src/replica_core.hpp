@@ -30,6 +30,9 @@ SampleSource sample_source(const scene::SpecCore& spec);  // call inside guarded
 // VTK and section PNG of the system's current state in dir: snapshot-TAG.vtp and
 // section-TAG.png, coloured by coordination, with broken bridges counted per particle.
 void write_snapshot(const std::string& dir, const std::string& tag, const dem::System& sys);
+// The section through the loading axis (plane x = centroid) coloured by coordination, as
+// result.json stores it (io/section_cut.hpp).
+nlohmann::json section_of(const dem::System& sys, const std::string& label, double strain);
 std::string strain_tag(double strain);  // "0.0200"
 
 // The common core of every result (schemas/result.schema.json, top level).
