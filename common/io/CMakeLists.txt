@@ -26,7 +26,8 @@ add_library(powdem_io STATIC
   src/section_png.cpp
   src/curve_csv.cpp
   src/curve_plot.cpp
-  src/weibull_json.cpp)
+  src/weibull_json.cpp
+  src/cost_estimate.cpp)
 target_include_directories(powdem_io
   PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
