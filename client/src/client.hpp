@@ -51,6 +51,8 @@ class Connection {
 
 // Commands (commands.cpp, pool.cpp, sim.cpp). Each returns an exit code.
 int cmd_submit(Connection& c, const std::string& spec_file, bool json_out);
+// `submit --dry-run`: the estimate only (replicas, steps, particle-steps, memory, wall time).
+int cmd_submit_dry_run(const std::string& spec_file, bool json_out);
 int cmd_status(Connection& c, std::optional<long long> job, bool json_out);
 int cmd_wait(Connection& c, long long job, bool json_out, double timeout_s);
 int cmd_jobs(Connection& c, bool json_out);

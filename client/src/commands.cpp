@@ -12,6 +12,7 @@
 #include "report_data.hpp"
 #include "powdem/proto/limits.hpp"
 #include "powdem/io/spec.hpp"
+#include "powdem/io/cost_estimate.hpp"
 #include "powdem/io/text_file.hpp"
 #include "powdem/io/weibull_json.hpp"
 
@@ -116,6 +117,27 @@ int cmd_submit(Connection& c, const std::string& spec_file, bool json_out) {
   const json r = c.request("submit", {{"spec", spec}});
   if (json_out) print_json({{"job", r["job"]}});
   else std::cout << r["job"].get<long long>() << "\n";
+  return kOk;
+}
+
+// The replica's estimated cost (io/cost_estimate.hpp) without a coordinator: what powdemd
+// would weigh against its budget at submit, and whether its default budget takes it.
+int cmd_submit_dry_run(const std::string& spec_file, bool json_out) {
+  const json spec = read_spec_file(spec_file);
+  const io::CostEstimate e = io::estimate_cost(spec);
+  const std::string refusal = io::budget_refusal(e, {io::kDefaultMaxParticleSteps, io::kDefaultMaxMemoryBytes});
+  if (json_out) {
+    json j = io::cost_json(e);
+    j["default_budget"] = {{"max_particle_steps", io::kDefaultMaxParticleSteps},
+                           {"max_memory_bytes", io::kDefaultMaxMemoryBytes},
+                           {"fits", refusal.empty()},
+                           {"refusal", refusal.empty() ? json(nullptr) : json(refusal)}};
+    print_json(j);
+  } else {
+    std::cout << spec_file << ": " << io::cost_text(e)
+              << (refusal.empty() ? std::string("within the default budget of powdemd (--max-particle-steps, --max-memory)\n")
+                                  : "a powdemd with the default budget refuses it: " + refusal + "\n");
+  }
   return kOk;
 }
 

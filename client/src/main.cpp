@@ -53,6 +53,8 @@ int main(int argc, char** argv) {
 
   auto* submit = app.add_subcommand("submit", "submit a job spec; prints the job id");
   submit->add_option("SPEC", spec_file, "job spec (JSON, schemas/job.schema.json)")->required();
+  bool dry_run = false;
+  submit->add_flag("--dry-run", dry_run, "print the estimated cost of a replica (steps, memory, wall time); submit nothing");
   auto* status = app.add_subcommand("status", "status of one job, or of the queue");
   auto* status_job = status->add_option("JOB", job, "job id");
   auto* wait = app.add_subcommand("wait", "wait until a job ends (progress bar on a terminal)");
@@ -119,6 +121,7 @@ int main(int argc, char** argv) {
     if (name == "report" || name == "study") return run_report_command(name, report_cli, json_out);
     if (!db_file.empty()) return cmd_db_query(name, db_file, job, out_dir, json_out);
     if (name == "sim") return cmd_sim(spec_file, out_dir, sample, threads, replica);
+    if (name == "submit" && dry_run) return cmd_submit_dry_run(spec_file, json_out);
     Connection c(co);
     if (name == "submit") return cmd_submit(c, spec_file, json_out);
     if (name == "status") return cmd_status(c, status_job->count() ? std::optional<long long>(job) : std::nullopt, json_out);

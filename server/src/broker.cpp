@@ -21,6 +21,8 @@ Broker::Broker(zmq::context_t& context, Store& store, BrokerOptions options, Clo
   proto::bind_endpoint(socket_, options_.bind);  // tcp://localhost:P and [::1] work (docs/SERVICE.md)
   next_heartbeat_ = clock_() + options_.heartbeat_s;
   spdlog::info("powdemd: listening on {}{}", options_.bind, options_.curve ? " (CURVE)" : "");
+  spdlog::info("budget per replica at submit: {:.3g} particle-steps, {} (0: none)", options_.budget.max_particle_steps,
+               options_.budget.max_memory_bytes > 0 ? io::format_bytes(options_.budget.max_memory_bytes) : "0");
 }
 
 void Broker::run(const std::atomic<bool>& stop) {

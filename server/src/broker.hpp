@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <zmq.hpp>
 #include "powdem/analysis/weibull_analysis.hpp"
+#include "powdem/io/cost_estimate.hpp"
 #include "powdem/proto/envelope.hpp"
 #include "powdem/proto/security.hpp"
 #include "store.hpp"
@@ -29,6 +30,9 @@ struct BrokerOptions {
   int liveness = 3;          // heartbeats missed before a worker counts as dead
   int max_attempts = 3;      // runs of one replica before it fails for good
   std::optional<proto::KeyPair> curve;  // server key pair: CURVE on
+  // Per-replica budgets at submit (docs/SERVICE.md, Budgets): a spec whose estimate exceeds
+  // them is refused naming the field.
+  io::Budget budget{io::kDefaultMaxParticleSteps, io::kDefaultMaxMemoryBytes};
 };
 
 // A request the broker refuses; code is one of bad_request, bad_spec, not_found.

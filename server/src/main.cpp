@@ -30,7 +30,19 @@ int main(int argc, char** argv) {
   app.add_option("--authorized", authorized_file,
                  "public keys trusted in both roles, client and worker (e.g. one key for a private pool)")
       ->check(CLI::ExistingPath);
+  std::string max_memory = "4GiB";
+  app.add_option("--max-particle-steps", options.budget.max_particle_steps,
+                 "refuse at submit a spec whose replica is estimated above this many particle-steps (0: no limit)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  app.add_option("--max-memory", max_memory, "refuse at submit a spec whose replica is estimated to need more (0: no limit)")
+      ->capture_default_str();
   if (const auto exit = daemon::parse(app, argc, argv, common)) return *exit;
+  try {
+    options.budget.max_memory_bytes = io::parse_bytes(max_memory);
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("--max-memory: {}", e.what());
+    return daemon::kExitUsage;
+  }
   options.heartbeat_s = common.heartbeat_s();
   const bool public_address = !proto::is_loopback_endpoint(options.bind);
   const std::string any_keys = !clients_file.empty() ? clients_file : !workers_file.empty() ? workers_file : authorized_file;

@@ -6,6 +6,7 @@
 #include "powdem/proto/limits.hpp"
 #include "powdem/analysis/weibull_analysis.hpp"
 #include "powdem/io/weibull_json.hpp"
+#include "powdem/io/cost_estimate.hpp"
 #include "powdem/io/json_text.hpp"
 #include "powdem/io/spec.hpp"
 
@@ -22,7 +23,9 @@ long long job_arg(const json& body) {
 }
 
 // A job spec as `submit` takes it; errors are prefixed with `where` (e.g. "/points/2/spec").
-json checked_spec(json spec, const std::string& where) {
+// Then the replica's estimated cost against the coordinator's budget (io/cost_estimate.hpp):
+// a spec that would run for ever or exhaust a worker is refused here, naming the field.
+json checked_spec(json spec, const std::string& where, const io::Budget& budget) {
   if (const std::string e = proto::oversized_field(spec); !e.empty()) throw RequestError("bad_spec", where + e);
   const bool adaptive = spec.is_object() && spec.contains("adaptive");
   // As for a spec file (io/json_text.hpp): no U+0000 anywhere (named in full, where the
@@ -36,6 +39,8 @@ json checked_spec(json spec, const std::string& where) {
     // its min_replicas, which the schema itself then refuses: rel_halfwidth is required). A
     // job without `adaptive` is stored without it.
     if (!adaptive) normal.erase("adaptive");
+    if (const std::string why = io::budget_refusal(io::estimate_cost(normal), budget); !why.empty())
+      throw RequestError("bad_spec", where + why);
     return normal;
   } catch (const io::SpecError& err) {
     throw RequestError("bad_spec", where.empty() ? std::string(err.what()) : where + ": " + err.what());
@@ -156,7 +161,7 @@ json Broker::handle_request(const json& body) {
   const double now = clock_();
   if (op == "submit") {
     if (!body.contains("spec")) throw RequestError("bad_request", "/spec: required");
-    const json spec = checked_spec(body["spec"], "");
+    const json spec = checked_spec(body["spec"], "", options_.budget);
     const long long job = store_.submit(spec, now);
     spdlog::info("job {} submitted: {} replicas of {}", job, spec["replicas"].get<long long>(), spec.value("name", "?"));
     return {{"job", job}};
@@ -188,7 +193,7 @@ json Broker::handle_request(const json& body) {
       const std::string where = "/points/" + std::to_string(k);
       if (!p.is_object() || !p.contains("values") || !p["values"].is_object() || !p.contains("spec"))
         throw RequestError("bad_request", where + ": required object with values (object) and spec");
-      json spec = checked_spec(p["spec"], where + "/spec");
+      json spec = checked_spec(p["spec"], where + "/spec", options_.budget);
       total += spec["replicas"].get<long long>();
       points.push_back({{"values", p["values"]}, {"spec", std::move(spec)}});
     }
