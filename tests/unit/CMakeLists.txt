@@ -57,3 +57,14 @@ gtest_discover_tests(test_loading)
 add_executable(test_quasi_static_evidence test_quasi_static_evidence.cpp)
 target_link_libraries(test_quasi_static_evidence PRIVATE powdem_scene GTest::gtest_main powdem_options powdem_warnings)
 gtest_discover_tests(test_quasi_static_evidence)
+
+# The admission estimate of a replica's cost (common/io/src/cost_estimate.cpp) against the
+# steps the runner's scenes take for small specs (seconds of CPU; the service tests' packings).
+add_executable(test_cost_estimate test_cost_estimate.cpp)
+target_link_libraries(test_cost_estimate PRIVATE powdem_runner GTest::gtest_main powdem_options powdem_warnings)
+target_compile_definitions(test_cost_estimate PRIVATE POWDEM_TEST_CACHE="${PROJECT_BINARY_DIR}/tests/service/packing-cache")
+gtest_discover_tests(test_cost_estimate PROPERTIES TIMEOUT 300 DISCOVERY_TIMEOUT 30)
+# Files a job spec names (sample files): regular, bounded (common/io/src/text_file.cpp).
+add_executable(test_input_file test_input_file.cpp)
+target_link_libraries(test_input_file PRIVATE powdem_io GTest::gtest_main powdem_options powdem_warnings)
+gtest_discover_tests(test_input_file)

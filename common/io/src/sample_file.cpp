@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 #include <string_view>
 #include <unordered_set>
@@ -93,8 +94,8 @@ void save_sample(const std::string& path, const SampleFile& s) {
 }
 
 SampleFile load_sample(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error(path + ": cannot open for reading");
+  // Bounded: a regular file, its size and line length limited (read_input_file).
+  std::istringstream f(read_input_file(path));
   SampleFile s;
   std::string line;
   std::size_t lineno = 0;
@@ -116,7 +117,8 @@ SampleFile load_sample(const std::string& path) {
         if (!version_seen) fail("missing 'version=' before the particle table");
         if (!n_particles || !n_bonds) fail("missing 'particles=' or 'bonds=' count before the particle table");
         part = Part::particles;
-        s.id.reserve(*n_particles);
+        // The header's count is only a hint: a line holds a particle, so no more than lines.
+        s.id.reserve(std::min<std::uint64_t>(*n_particles, 1u << 20));
         continue;
       }
       const auto eq = line.find('=');

@@ -34,8 +34,8 @@ void write_xyzr(const std::string& path, const std::vector<Eigen::Vector3d>& x, 
 }
 
 XyzrData read_xyzr(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw std::runtime_error(path + ": cannot open for reading");
+  // Bounded: a regular file, its size and line length limited (read_input_file).
+  std::istringstream f(read_input_file(path));
   XyzrData d;
   std::string line;
   std::vector<std::string_view> tok;

@@ -16,4 +16,14 @@ void write_text_file(const std::string& path, std::string_view text);
 // "PATH: read error".
 std::string read_text_file(const std::string& path);
 
+// Input files that come from a job spec (sample files, read by a worker): a regular file
+// only (not a device such as /dev/zero, a FIFO or a socket: opened without blocking, then
+// checked), at most max_bytes, no line longer than max_line bytes, no NUL byte. Throws
+// std::runtime_error naming the file and the rule.
+struct InputLimits {
+  std::size_t max_bytes = 256u << 20;  // 256 MiB: 100000 particles take about 8 MB
+  std::size_t max_line = 4096;
+};
+std::string read_input_file(const std::string& path, const InputLimits& limits = {});
+
 }  // namespace powdem::io
