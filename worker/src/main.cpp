@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 #include "powdem/daemon/daemon.hpp"
+#include "powdem/io/cost_estimate.hpp"
 #include "worker.hpp"
 
 int main(int argc, char** argv) {
@@ -22,7 +23,24 @@ int main(int argc, char** argv) {
   app.add_option("--key", key_file, "own CURVE key pair (powdem keygen)")->check(CLI::ExistingFile);
   app.add_option("--server-key", server_key_file, "the coordinator's public key (.pub)")->check(CLI::ExistingFile);
   app.add_option("--cache", cache, "packing cache folder (sets POWDEM_CACHE)");
+  std::string max_memory = "4GiB";
+  app.add_option("--max-replica-seconds", options.limits.max_seconds,
+                 "wall-time budget of one replica, s (0: none); a breach fails the replica")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  app.add_option("--max-replica-memory", max_memory,
+                 "resident memory budget while computing a replica, e.g. 4GiB (0: none); a breach fails the replica")
+      ->capture_default_str();
+  app.add_option("--sample-dir", options.limits.sample_dir,
+                 "the only folder sample.sample_file may name (default: none, sample files refused)")
+      ->check(CLI::ExistingDirectory);
   if (const auto exit = daemon::parse(app, argc, argv, common)) return *exit;
+  try {
+    options.limits.max_bytes = io::parse_bytes(max_memory);
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("--max-replica-memory: {}", e.what());
+    return daemon::kExitUsage;
+  }
+  options.argv.assign(argv, argv + argc);
   options.heartbeat_s = common.heartbeat_s();
   if (const auto error = daemon::check_curve_files(key_file, "--key", server_key_file, "--server-key"); !error.empty()) {
     spdlog::error("{}", error);

@@ -1,9 +1,13 @@
 #include "worker.hpp"
+#include <cerrno>
 #include <chrono>
+#include <cstring>
+#include <malloc.h>
 #include <random>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 #include "powdem/io/replica.hpp"
+#include "powdem/io/cost_estimate.hpp"
 
 namespace powdem::worker {
 
@@ -12,6 +16,7 @@ using proto::Command;
 using Steady = std::chrono::steady_clock;
 
 namespace {
+constexpr int daemon_exit_error = 1;
 double seconds_since(Steady::time_point t) { return std::chrono::duration<double>(Steady::now() - t).count(); }
 
 std::string hostname() {
@@ -20,9 +25,11 @@ std::string hostname() {
   return buffer;
 }
 
-// Runs one replica on the calling thread; never throws.
-Finished compute(const proto::Envelope& work, int threads, std::atomic<bool>& cancel, std::atomic<double>& strain,
-                 std::atomic<double>& strain_max, std::atomic<long long>& steps) {
+// Runs one replica on the calling thread; never throws. The budgets (limits.hpp) are checked
+// at every progress call: a breach throws io::RunError from the callback, which the runner
+// passes on as the replica's failure (its message unchanged).
+Finished compute(const proto::Envelope& work, int threads, const ReplicaLimits& limits, std::atomic<bool>& cancel,
+                 std::atomic<double>& strain, std::atomic<double>& strain_max, std::atomic<long long>& steps) {
   Finished f;
   const json& b = work.body;
   f.replica = b.at("replica").get<long long>();
@@ -33,13 +40,21 @@ Finished compute(const proto::Envelope& work, int threads, std::atomic<bool>& ca
   spec["seed"] = seed;
   io::ReplicaOptions options;
   options.threads = threads;
+  const auto t0 = Steady::now();
   auto progress = [&](const io::ReplicaProgress& p) {
     strain = p.strain;
     strain_max = p.strain_max;
     steps = p.steps;
+    if (const std::string breach = budget_breach(limits, seconds_since(t0), resident_bytes(), p.steps); !breach.empty())
+      throw io::RunError(breach);
     return !cancel.load();
   };
   f.body = {{"replica", f.replica}, {"index", index}, {"seed", seed}};
+  if (const std::string refused = check_sample_file(spec, limits.sample_dir); !refused.empty()) {
+    f.body["kind"] = "spec";
+    f.body["error"] = "bad spec: " + refused;
+    return f;
+  }
   try {
     io::ReplicaOutput out = io::run_replica(spec, options, progress);
     if (cancel) throw io::RunError("cancelled");
@@ -51,9 +66,14 @@ Finished compute(const proto::Envelope& work, int threads, std::atomic<bool>& ca
   } catch (const io::SpecError& e) {
     f.body["kind"] = "spec";
     f.body["error"] = std::string("bad spec: ") + e.what();
+  } catch (const std::bad_alloc&) {
+    f.body["kind"] = "budget";
+    f.body["error"] = "out of memory (an allocation failed at step " + std::to_string(steps.load()) + ")";
   } catch (const std::exception& e) {
-    f.body["kind"] = cancel ? "cancelled" : "run";
-    f.body["error"] = e.what();
+    const std::string what = e.what();
+    const bool breach = what.find("budget exceeded: ") != std::string::npos;
+    f.body["kind"] = breach ? "budget" : cancel ? "cancelled" : "run";
+    f.body["error"] = what;
   } catch (...) {
     f.body["kind"] = "run";
     f.body["error"] = "unknown exception in run_replica";
@@ -105,11 +125,13 @@ void Worker::start(const proto::Envelope& work) {
   strain_ = 0;
   strain_max_ = 0;
   steps_ = 0;
+  breach_.clear();
+  started_ = Steady::now();
   busy_ = true;
   compute_ = std::thread([this, work] {
     Finished f;
     try {
-      f = compute(work, options_.threads, cancel_, strain_, strain_max_, steps_);
+      f = compute(work, options_.threads, options_.limits, cancel_, strain_, strain_max_, steps_);
     } catch (const std::exception& e) {  // a WORK message without its fields
       f.replica = work.body.value("replica", 0LL);
       f.body = {{"replica", f.replica}, {"kind", "spec"}, {"error", std::string("bad WORK message: ") + e.what()}};
@@ -128,6 +150,8 @@ void Worker::collect(bool stopping) {
   if (!f) return;
   compute_.join();
   busy_ = false;
+  breach_.clear();
+  ::malloc_trim(0);  // give the replica's memory back: the next one's budget counts from here
   if (f->ok) {
     // The test block's scalar strength when it has one (the worker knows no test type).
     const json& result = f->body["result"];
@@ -144,6 +168,50 @@ void Worker::collect(bool stopping) {
   pending_ = std::move(f);
   send(pending_->ok ? Command::Result : Command::Failed, std::to_string(pending_->job), pending_->body);
   if (!stopping) send(Command::Ready, {}, hello());
+}
+
+void Worker::watch_budget() {
+  if (!busy_) return;
+  if (breach_.empty()) {
+    // The compute thread checks the same budget at its next progress call and fails the
+    // replica with this message; the watch is for stages that make no progress calls.
+    breach_ = budget_breach(options_.limits, seconds_since(started_), resident_bytes(), steps_.load());
+    if (!breach_.empty()) {
+      breach_since_ = Steady::now();
+      spdlog::warn("replica {}: {}", replica_, breach_);
+    }
+    return;
+  }
+  if (seconds_since(breach_since_) < std::max(10.0, 10 * options_.heartbeat_s)) return;
+  // Still computing long after the breach: a stage without progress calls (the sample's
+  // preparation), which no flag can stop. Report the breach as the replica's failure, then
+  // replace this process (same arguments, name and pid; a new session), which frees it.
+  const std::string error = breach_ + " (in a stage without progress checks; powdem-worker restarts to stop it)";
+  spdlog::error("replica {}: {}", replica_, error);
+  send(Command::Failed, std::to_string(job_),
+       {{"replica", replica_}, {"kind", "budget"}, {"error", error}, {"session", session_}});
+  const auto t0 = Steady::now();
+  while (seconds_since(t0) < 5.0) {
+    std::optional<proto::Envelope> e;
+    try {
+      e = proto::receive(*socket_, 100);
+    } catch (const proto::ProtocolError&) {
+    }
+    if (e && e->command == Command::Reply && e->body.value("ack", -1LL) == replica_) break;
+  }
+  replace_process();
+}
+
+void Worker::replace_process() {
+  std::vector<char*> args;
+  for (auto& a : options_.argv) args.push_back(a.data());
+  args.push_back(nullptr);
+  spdlog::warn("worker {}: restarting (execv)", options_.name);
+  spdlog::default_logger()->flush();
+  socket_.reset();
+  ::execv("/proc/self/exe", args.data());
+  spdlog::critical("worker {}: execv failed: {}", options_.name, std::strerror(errno));
+  std::_Exit(daemon_exit_error);
 }
 
 void Worker::on_message(const proto::Envelope& e, bool stopping) {
@@ -188,6 +256,9 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
   // "connected" only once the coordinator answers: a peer refused by the handshake (CURVE
   // key not authorised, wrong --server-key) hears nothing, and says so below.
   spdlog::info("worker {} connecting to {} ({} threads)", options_.name, options_.connect, options_.threads);
+  const auto& L = options_.limits;
+  spdlog::info("budget per replica: {} s wall time, {} resident; sample files: {}", L.max_seconds,
+               L.max_bytes > 0 ? io::format_bytes(L.max_bytes) : "no limit", L.sample_dir.empty() ? "refused" : "from " + L.sample_dir);
   bool heard = false;
   auto last_heard = Steady::now(), last_sent = Steady::now(), last_progress = Steady::now();
   double backoff = options_.heartbeat_s;
@@ -221,6 +292,7 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
       }
     }
     collect(stopping);
+    if (!options_.argv.empty()) watch_budget();
     const json current = busy_ ? json(replica_) : json(nullptr);
     if (busy_ && seconds_since(last_progress) >= std::min(1.0, options_.heartbeat_s)) {
       json progress = hello();

@@ -3,6 +3,8 @@
 // worker). The network thread owns the socket: heartbeats, progress, reconnection with
 // exponential back-off, results kept until acknowledged. Replicas run on a second thread.
 #include <atomic>
+#include <chrono>
+#include <vector>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -11,8 +13,11 @@
 #include <zmq.hpp>
 #include "powdem/proto/envelope.hpp"
 #include "powdem/proto/security.hpp"
+#include "limits.hpp"
 
 namespace powdem::worker {
+
+using Steady = std::chrono::steady_clock;
 
 struct WorkerOptions {
   std::string connect = "tcp://127.0.0.1:5555";
@@ -23,6 +28,10 @@ struct WorkerOptions {
   double max_backoff_s = 32.0;
   std::optional<proto::KeyPair> key;  // own CURVE key pair
   std::string server_key;             // the coordinator's public key
+  ReplicaLimits limits;               // budgets per replica, the sample folder
+  // How to start this worker again (argv): after a budget breach in a stage the replica
+  // cannot be interrupted in, the worker reports it and replaces itself (execv).
+  std::vector<std::string> argv;
 };
 
 // What the compute thread hands back.
@@ -65,6 +74,12 @@ class Worker {
   std::optional<Finished> finished_;  // guarded by mutex_
   std::optional<Finished> pending_;   // sent, not yet acknowledged
   int done_count_ = 0;
+  // The network thread's watch over the budgets (watch_budget): the breach it saw first,
+  // when, and the replica's start.
+  void watch_budget();
+  [[noreturn]] void replace_process();
+  std::string breach_;
+  Steady::time_point breach_since_{}, started_{};
 };
 
 }  // namespace powdem::worker
