@@ -13,26 +13,86 @@ json opt(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); 
 json opt(const std::optional<long long>& v) { return v ? json(*v) : json(nullptr); }
 }  // namespace
 
-Store::Store(const std::string& path) : db_(path) {
-  db_.exec("PRAGMA journal_mode=WAL");
-  db_.exec("PRAGMA synchronous=NORMAL");
-  db_.exec("PRAGMA foreign_keys=ON");
-  Transaction t(db_);
-  // An older layout is refused, not half-migrated (docs/DATABASE.md): version 1 kept crush
-  // fields in columns and results with the crush fields at the top level.
-  if (db_.prepare("SELECT 1 FROM sqlite_master WHERE type='table' AND name='meta'").step()) {
-    auto v = db_.prepare("SELECT value FROM meta WHERE key='schema_version'");
-    const std::string version = v.step() ? v.text(0) : std::string("(none)");
-    if (version != kSchemaVersion)
-      throw StoreError(path + ": database schema version " + version + ", this powdemd needs version " +
-                       kSchemaVersion + " (results stored per test type); it is left untouched: keep it for the "
-                       "powdemd that wrote it and give this one a new --db (docs/DATABASE.md)");
-  } else if (db_.prepare("SELECT 1 FROM sqlite_master WHERE type='table'").step()) {
-    throw StoreError(path + ": not a powdem database (no meta table); it is left untouched");
+namespace {
+// Table -> columns of a database (user tables only).
+std::map<std::string, std::vector<std::string>> tables_of(Database& db) {
+  std::map<std::string, std::vector<std::string>> out;
+  auto t = db.prepare("SELECT name FROM sqlite_master WHERE type='table' AND name NOT LIKE 'sqlite_%' ORDER BY name");
+  while (t.step()) out[t.text(0)];
+  for (auto& [name, columns] : out) {
+    auto c = db.prepare("SELECT name FROM pragma_table_info(?1)");
+    c.bind(1, name);
+    while (c.step()) columns.push_back(c.text(0));
   }
-  db_.exec(kSchemaSql);
-  db_.exec(kServiceSchemaSql);
-  t.commit();
+  return out;
+}
+
+std::string joined(const std::vector<std::string>& v) {
+  std::string out;
+  for (const auto& s : v) out += (out.empty() ? "" : ", ") + s;
+  return out;
+}
+}  // namespace
+
+// A file that is not powdem's is refused before anything in it changes (docs/DATABASE.md):
+// empty (new), or a meta table with this schema version and only powdem's tables, each with
+// at least the columns this powdemd uses. A foreign file would otherwise get our tables
+// added and then fail every request ("no such column").
+void Store::check_foreign(const std::string& path) {
+  const auto found = tables_of(db_);
+  if (found.empty()) return;
+  const std::string untouched = "; it is left untouched (give powdemd a new --db)";
+  const auto meta = found.find("meta");
+  if (meta == found.end())
+    throw StoreError(path + ": not a powdem database (no meta table with a schema version; tables: " +
+                     [&] { std::vector<std::string> n; for (const auto& [k, v] : found) n.push_back(k); return joined(n); }() +
+                     ")" + untouched);
+  const auto& mc = meta->second;
+  if (std::find(mc.begin(), mc.end(), "key") == mc.end() || std::find(mc.begin(), mc.end(), "value") == mc.end())
+    throw StoreError(path + ": not a powdem database (its meta table has columns " + joined(mc) +
+                     ", not key and value; no schema version)" + untouched);
+  auto v = db_.prepare("SELECT value FROM meta WHERE key='schema_version'");
+  const std::string version = v.step() ? v.text(0) : std::string("(none)");
+  if (version != kSchemaVersion)
+    throw StoreError(path + ": database schema version " + version + ", this powdemd needs version " + kSchemaVersion +
+                     " (results stored per test type); it is left untouched: keep it for the "
+                     "powdemd that wrote it and give this one a new --db (docs/DATABASE.md)");
+  // What ours look like: the schema, created in memory.
+  Database reference(":memory:");
+  reference.exec(kSchemaSql);
+  reference.exec(kServiceSchemaSql);
+  const auto ours = tables_of(reference);
+  for (const auto& [name, columns] : found) {
+    const auto it = ours.find(name);
+    if (it == ours.end())
+      throw StoreError(path + ": schema version " + version + " but table '" + name +
+                       "' is not powdem's (powdem's: " +
+                       [&] { std::vector<std::string> n; for (const auto& [k, c] : ours) n.push_back(k); return joined(n); }() +
+                       ")" + untouched);
+    std::vector<std::string> missing;
+    for (const auto& c : it->second)
+      if (std::find(columns.begin(), columns.end(), c) == columns.end()) missing.push_back(c);
+    if (!missing.empty())
+      throw StoreError(path + ": schema version " + version + " but its table '" + name + "' lacks the column(s) " +
+                       joined(missing) + untouched);
+  }
+}
+
+Store::Store(const std::string& path) : db_(path) {
+  try {
+    check_foreign(path);  // reads only: nothing changes in a refused file, not even its journal mode
+    db_.exec("PRAGMA journal_mode=WAL");
+    db_.exec("PRAGMA synchronous=NORMAL");
+    db_.exec("PRAGMA foreign_keys=ON");
+    Transaction t(db_);
+    db_.exec(kSchemaSql);
+    db_.exec(kServiceSchemaSql);
+    t.commit();
+  } catch (const StoreError& e) {
+    // "file is not a database" and the like: name the file.
+    if (std::string(e.what()).rfind(path + ":", 0) == 0) throw;
+    throw StoreError(path + ": " + e.what());
+  }
 }
 
 int Store::requeue_running(double now) {

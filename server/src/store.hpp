@@ -116,6 +116,7 @@ class Store {
   long long queued_count();
 
  private:
+  void check_foreign(const std::string& path);  // refuses a database that is not powdem's
   void finish_job_if_complete(long long job, double now);
   long long insert_job(const nlohmann::json& spec, double now);  // inside a transaction
   Database db_;
