@@ -166,7 +166,10 @@ void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
         // stale; one long after means the WORK never reached it. Either way no attempt is
         // burnt (the lease was never confirmed, or it is counted by Store::lose's rule).
         if (now - w.dispatched_at < expiry_period && !w.confirmed) break;
-        const auto state = store_.lose(*w.replica, "worker " + w.name + " idle without its replica", options_.max_attempts, now);
+        // The same live session says it is idle: it did not die of the replica, so the
+        // requeue costs no attempt (a result of it still in flight is then refused).
+        const auto state = store_.lose(*w.replica, "worker " + w.name + " idle without its replica (same session: not counted)",
+                                       options_.max_attempts, now, /*graceful=*/true);
         spdlog::warn("worker {} is idle but held replica {}: {}", w.name, *w.replica, state);
         release(w);
       }

@@ -316,6 +316,10 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
                                                         "(powdemd --workers) and --server-key the coordinator's?"
                                                       : "; never answered");
       connect();
+      // The unacknowledged result first: a READY ahead of it would tell the coordinator this
+      // session is idle without its replica (after a stall it then requeued the replica and
+      // refused the result that followed).
+      if (pending_) send(pending_->ok ? Command::Result : Command::Failed, std::to_string(pending_->job), pending_->body);
       if (busy_) {
         json beat = hello();
         beat["replica"] = replica_;
@@ -323,7 +327,6 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
       } else if (!stopping) {
         send(Command::Ready, {}, hello());
       }
-      if (pending_) send(pending_->ok ? Command::Result : Command::Failed, std::to_string(pending_->job), pending_->body);
       next_reconnect = Steady::now() + std::chrono::duration_cast<Steady::duration>(std::chrono::duration<double>(backoff));
       backoff = std::min(2 * backoff, options_.max_backoff_s);
     }
