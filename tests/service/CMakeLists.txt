@@ -36,3 +36,10 @@ gtest_discover_tests(test_service_compact PROPERTIES LABELS service TIMEOUT 300 
 add_executable(test_service_study test_study_service.cpp)
 target_link_libraries(test_service_study PRIVATE powdem_service_harness GTest::gtest_main powdem_options powdem_warnings)
 gtest_discover_tests(test_service_study PROPERTIES LABELS service TIMEOUT 300 DISCOVERY_TIMEOUT 30)
+
+# Issue 10: budgets at submit and in the worker, sample files, the wire fuzzed against
+# running processes, a coordinator stalled by SIGSTOP, a foreign database.
+add_executable(test_service_hardening test_budgets.cpp test_hostile.cpp)
+target_link_libraries(test_service_hardening PRIVATE powdem_service_harness powdem_server GTest::gtest_main Threads::Threads
+  powdem_options powdem_warnings)
+gtest_discover_tests(test_service_hardening PROPERTIES LABELS service TIMEOUT 180 DISCOVERY_TIMEOUT 30)
