@@ -295,5 +295,25 @@ TEST(Store, RefusesAForeignDatabaseNamingTheFileAndLeavesItUntouched) {
   EXPECT_NO_THROW(server::Store{dir.file("empty.db")});
 }
 
+// Issue 10, "smaller things": abstract ipc (no file, no permissions) needs keys like a public
+// address; a peer refused by ZAP is logged by powdemd, and the refused worker never says
+// "connected".
+TEST(Security, AbstractIpcNeedsKeysAndARefusedWorkerNeverSaysConnected) {
+  TempDir dir;
+  const Output o = run({POWDEMD_PATH, "--bind", "ipc://@powdem-test-" + std::to_string(::getpid()), "--db", dir.file("a.db")});
+  EXPECT_EQ(o.code, 2) << o.out << o.err;
+  EXPECT_NE((o.out + o.err).find("needs CURVE keys"), std::string::npos) << o.out << o.err;
+  for (const char* name : {"server", "good", "rogue"}) ASSERT_EQ(run({POWDEM_PATH, "keygen", dir.file(name)}).code, 0);
+  Coordinator co(dir, {"--heartbeat-ms", "200", "--curve-key", dir.file("server.key"), "--workers", dir.file("good.pub")});
+  Process rogue({POWDEM_WORKER_PATH, "--connect", co.endpoint, "--heartbeat-ms", "200", "--name", "rogue", "--key",
+                 dir.file("rogue.key"), "--server-key", dir.file("server.pub")},
+                dir.file("rogue.log"));
+  EXPECT_TRUE(eventually([&] { return read_file(dir.file("rogue.log")).find("never answered") != std::string::npos; }, 15))
+      << read_file(dir.file("rogue.log"));
+  EXPECT_NE(read_file(co.log).find("zap: rejected CURVE key"), std::string::npos) << read_file(co.log);
+  EXPECT_EQ(read_file(dir.file("rogue.log")).find("connected to"), std::string::npos) << read_file(dir.file("rogue.log"));
+  EXPECT_NE(read_file(dir.file("rogue.log")).find("is this worker's key authorised"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace powdem::test

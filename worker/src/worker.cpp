@@ -113,7 +113,11 @@ void Worker::connect() {
 }
 
 void Worker::send(Command command, const std::string& job, json body) {
-  proto::send(*socket_, {command, job, std::move(body)});
+  // Never blocks the loop: with no coordinator attached (a handshake refused, a socket just
+  // replaced) the message is dropped; heartbeats recur, READY and an unacknowledged result
+  // are sent again at the next reconnect.
+  if (!proto::try_send(*socket_, {command, job, std::move(body)}))
+    spdlog::debug("{} not sent: no coordinator connected", proto::command_name(command));
 }
 
 void Worker::start(const proto::Envelope& work) {

@@ -348,8 +348,8 @@ json cost_json(const CostEstimate& c) {
 }
 
 std::string cost_text(const CostEstimate& c) {
-  std::string out = "test " + c.test + ": " + std::to_string(c.replicas) + " replicas of " + number_text(c.particles) +
-                    " particles\n";
+  std::string out = "test " + c.test + ": " + std::to_string(c.replicas) + (c.replicas == 1 ? " replica of " : " replicas of ") +
+                    number_text(c.particles) + " particles\n";
   out += "per replica: " + number_text(c.steps) + " steps, " + number_text(c.particle_steps) + " particle-steps, about " +
          format_bytes(c.memory_bytes) + "\n";
   for (const auto& s : c.stages)

@@ -49,7 +49,10 @@ void append_hex(std::string& out, unsigned char c) {
 }
 
 // Frames of a message in the order they go out, ready before the first byte is sent.
-void send_prepared(zmq::socket_t& socket, const std::string* peer, const Envelope& e) {
+// nonblocking: the first frame with ZMQ_DONTWAIT; false when it could not be queued (a
+// DEALER without a connected peer), and then nothing was sent. Once the first frame is
+// queued, ZeroMQ takes the rest of the message whole.
+bool send_prepared(zmq::socket_t& socket, const std::string* peer, const Envelope& e, bool nonblocking = false) {
   const std::string body = encode_body(e.body);  // may allocate or fail: before any send
   const std::uint8_t command = static_cast<std::uint8_t>(e.command);
   std::array<zmq::const_buffer, 5> frames;
@@ -59,8 +62,12 @@ void send_prepared(zmq::socket_t& socket, const std::string* peer, const Envelop
   frames[n++] = zmq::buffer(&command, 1);
   frames[n++] = zmq::buffer(e.job);
   frames[n++] = zmq::buffer(body);
-  for (std::size_t i = 0; i < n; ++i)
-    socket.send(frames[i], i + 1 < n ? zmq::send_flags::sndmore : zmq::send_flags::none);
+  for (std::size_t i = 0; i < n; ++i) {
+    zmq::send_flags flags = i + 1 < n ? zmq::send_flags::sndmore : zmq::send_flags::none;
+    if (i == 0 && nonblocking) flags = flags | zmq::send_flags::dontwait;
+    if (!socket.send(frames[i], flags) && i == 0) return false;
+  }
+  return true;
 }
 
 std::vector<zmq::message_t> receive_frames(zmq::socket_t& socket) {
@@ -167,6 +174,7 @@ Envelope decode(const std::vector<zmq::message_t>& frames, std::size_t first) {
 }
 
 void send(zmq::socket_t& socket, const Envelope& envelope) { send_prepared(socket, nullptr, envelope); }
+bool try_send(zmq::socket_t& socket, const Envelope& envelope) { return send_prepared(socket, nullptr, envelope, true); }
 
 Envelope receive(zmq::socket_t& socket) { return decode(receive_frames(socket)); }
 

@@ -54,6 +54,9 @@ struct ProtocolError : std::runtime_error {
 
 // DEALER side.
 void send(zmq::socket_t& socket, const Envelope& envelope);
+// Without blocking: false (and nothing sent) when the message cannot be queued now, e.g. a
+// DEALER whose only peer refused the CURVE handshake (a blocking send would wait for ever).
+bool try_send(zmq::socket_t& socket, const Envelope& envelope);
 // Receives one message (blocks unless the socket is readable); throws ProtocolError for a
 // message that is not a valid envelope (it is consumed either way).
 Envelope receive(zmq::socket_t& socket);
