@@ -145,7 +145,7 @@ TEST(EndToEnd, CancelStopsTheComputingWorker) {
 
 TEST(EndToEnd, BadSpecReachingAWorkerIsAFailureWithItsMessage) {
   Pool pool;
-  pool.add_worker("w");
+  pool.add_worker("w", {"--sample-dir", pool.dir.path()});  // without one, every sample file is refused
   json s = spec(1);
   s["sample"]["sample_file"] = pool.dir.file("no-such-sample.xyzr");
   const long long job = pool.submit(s);

@@ -198,6 +198,7 @@ TEST(Fuzz, RunningWorkerSurvivesAHostileCoordinator) {
     auto m = next(0.2);
     if (!m || !m->envelope) continue;
     if (m->envelope->command == Command::Failed) {
+      ++failed;
       proto::send_to(router, peer, {Command::Reply, m->envelope->job, {{"ack", m->envelope->body.value("replica", 0LL)}, {"stored", false}}});
       if (m->envelope->body.value("replica", 0LL) == 777) {
         answered = true;
@@ -208,7 +209,7 @@ TEST(Fuzz, RunningWorkerSurvivesAHostileCoordinator) {
   }
   EXPECT_TRUE(answered && ready) << read_file(dir.file("worker.log"));
   EXPECT_TRUE(worker.running()) << read_file(dir.file("worker.log"));
-  EXPECT_GE(failed, 1);  // some of the hostile WORK was answered with FAILED too
+  EXPECT_GE(failed, 2);  // hostile WORK that parsed was answered with FAILED too
 }
 
 // Issue 10, "Phantom workers": the coordinator stopped for 7 s (SIGSTOP) while two workers

@@ -280,20 +280,19 @@ CostEstimate estimate_cost(const json& spec) {
 
   // A contact law that cannot hold a sample: the DMT equilibrium indentation of two mean
   // particles, h_e = a_e^2 / R* with a_e^3 = 3 pi w R*^2 (1 - nu^2) / E (scene::
-  // prepare_agglomerate), deeper than the overlap guard allows. Every contact would trip the
-  // guard, and the preparation scales the sample by 1 - h_e / d: for E = 2 Pa at 100 nm
+  // prepare_agglomerate), deeper than a particle radius (at the default E it is 0.6 % of d at
+  // 100 nm, 12 % at 1 nm). Every contact would trip the overlap guard, and the preparation scales the sample by 1 - h_e / d: for E = 2 Pa at 100 nm
   // that is -1.2e5, which spreads 60 particles over centimetres, and the cell grid of
   // scene::near_pairs (up to 512^3 cells, 3.2 GB) follows the spread.
   if (m.gamma > 0.0) {
     const double Rs = 0.25 * d, w = 2.0 * m.gamma;
     const double a_e = std::cbrt(3.0 * kPi * w * Rs * Rs * (1.0 - m.nu * m.nu) / m.E);
-    const double h_e = a_e * a_e / Rs, r_min = 0.5 * d * (1.0 - kSpread), guard = f.number("/numerics/max_overlap");
-    if (!(h_e / r_min <= guard))
+    const double h_e = a_e * a_e / Rs, r_min = 0.5 * d * (1.0 - kSpread);
+    if (!(h_e <= r_min))
       c.unphysical = "/material/E: " + number_text(m.E) + " Pa with material.gamma " + number_text(m.gamma) +
                      " J/m^2 gives an adhesive equilibrium overlap of " + number_text(h_e / d) +
-                     " particle diameters, beyond the overlap guard numerics.max_overlap (" + number_text(guard) +
-                     " of a radius): no sample of such particles holds together (the preparation would scale it by 1 - h_e/d = " +
-                     number_text(1.0 - h_e / d) + ")";
+                     " particle diameters, deeper than a particle radius: no sample of such particles holds "
+                     "together (the preparation would scale it by 1 - h_e/d = " + number_text(1.0 - h_e / d) + ")";
   }
   return c;
 }
