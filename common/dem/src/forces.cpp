@@ -42,45 +42,116 @@ struct ThreadResults {
   Worst worst;
   std::vector<PendingBreak> breaks;
   double platen_worst[8] = {};
+  std::vector<std::uint32_t> platen_touching[8];  // owned particles touching platen s, ascending
   std::size_t first_bad = std::numeric_limits<std::size_t>::max();
   int leaving = 0;
 };
 }  // namespace
 
+// Estimated cost of the work items of a step, in units of about 25 instructions (callgrind,
+// issue 12: ~390 instructions per contact, ~580 per intact bridge, ~25 per pair out of
+// contact, ~265 per particle for the kicks, drift, platens and guards).
+namespace {
+constexpr double kFarPairCost = 1.0, kContactCost = 16.0, kBridgeCost = 24.0, kParticleCost = 10.0;
+}  // namespace
+
+// Thread t owns the particles [b_t, b_t+1); its phase-2 work is the pairs with both ends in
+// its range plus its particles, and the boundary pairs (i in an earlier range, j beyond it)
+// are shared out by cost in phase 1. The cuts balance the phase-2 work by estimated cost
+// (a contact or bridge costs ~16-24x a pair out of contact): balancing by pair count alone
+// left one of two threads 12 % more work on the agglomerate. Any partition gives bitwise
+// the same results (every particle sums in pair order), so this is a speed choice only.
 void System::Impl::partition_threads(int threads) {
   ThreadPartition& tp = partition;
   const std::size_t N = particles.size(), np = pairs.size();
   tp.threads = threads;
+  tp.made_at_step = step_count;
   tp.particle_begin.assign(std::size_t(threads) + 1, 0);
   tp.pair_begin.assign(std::size_t(threads) + 1, 0);
-  // Balance pairs owned (by i) plus one unit per particle (kick, platens).
-  const double total = double(np) + double(N);
-  std::size_t k = 0;
-  double work = 0.0;
-  int t = 1;
-  for (std::size_t p = 0; p < N && t < threads; ++p) {
-    const std::size_t k0 = k;
-    while (k < np && pairs.i[k] == p) ++k;
-    work += double(k - k0) + 1.0;
-    while (t < threads && work >= total * t / threads) {
-      tp.particle_begin[std::size_t(t)] = std::uint32_t(p + 1);
-      tp.pair_begin[std::size_t(t)] = k;
-      ++t;
-    }
-  }
-  for (; t < threads; ++t) {
-    tp.particle_begin[std::size_t(t)] = std::uint32_t(N);
-    tp.pair_begin[std::size_t(t)] = np;
-  }
+  tp.boundary_begin.assign(std::size_t(threads) + 1, 0);
   tp.particle_begin[std::size_t(threads)] = std::uint32_t(N);
   tp.pair_begin[std::size_t(threads)] = np;
 
+  // Per pair cost from the geometry (touching flags are reset at a rebuild).
+  std::vector<double> cost(threads > 1 ? np : 0);
+  const bool per = domain.any_periodic();
+  double total = double(N) * kParticleCost;
+  for (std::size_t k = 0; k < cost.size(); ++k) {
+    const std::uint32_t i = pairs.i[k], j = pairs.j[k];
+    const BridgeState st = physics.bonds ? history.bridge[k] : BridgeState::None;
+    double c = kBridgeCost;
+    if (st != BridgeState::Intact) {
+      const Vec3& xi = particles.x[i];
+      const Vec3& xj = particles.x[j];
+      const Vec3 dx = per ? domain.separation(xi, xj) : Vec3(xj - xi);
+      const double rs = particles.r[i] + particles.r[j];
+      c = dx.squaredNorm() < rs * rs ? kContactCost : kFarPairCost;
+    }
+    cost[k] = c;
+    total += c;
+  }
+  // Pairs by j (in pair order, so i ascending within each j).
+  std::vector<std::uint32_t> j_start(N + 1, 0), j_pair(cost.size());
+  for (std::size_t k = 0; k < cost.size(); ++k) ++j_start[pairs.j[k] + 1];
+  for (std::size_t q = 0; q < N; ++q) j_start[q + 1] += j_start[q];
+  {
+    std::vector<std::uint32_t> fill(j_start.begin(), j_start.end() - 1);
+    for (std::size_t k = 0; k < cost.size(); ++k) j_pair[fill[pairs.j[k]]++] = std::uint32_t(k);
+  }
+  // Greedy cuts: each range takes particles until its phase-2 work reaches the target;
+  // the target is (total - boundary cost) / threads, the boundary cost of the previous
+  // iteration's cuts (two refinements suffice: the cuts hardly move).
+  auto cut = [&](double target) {
+    std::size_t q = 0;
+    for (int t = 1; t < threads; ++t) {
+      const std::size_t a = q;
+      double work = 0.0;
+      while (q < N && work < target) {
+        work += kParticleCost;
+        for (std::uint32_t e = j_start[q]; e < j_start[q + 1]; ++e)
+          if (pairs.i[j_pair[e]] >= a) work += cost[j_pair[e]];
+        ++q;
+      }
+      tp.particle_begin[std::size_t(t)] = std::uint32_t(q);
+    }
+  };
+  auto boundary_cost = [&] {
+    double b = 0.0;
+    for (std::size_t k = 0; k < np; ++k) {
+      // owner of i: the last range starting at or before i
+      const auto it = std::upper_bound(tp.particle_begin.begin(), tp.particle_begin.end() - 1, pairs.i[k]);
+      if (pairs.j[k] >= *it) b += cost[k];
+    }
+    return b;
+  };
+  if (threads > 1) {
+    double b = 0.0;
+    for (int iter = 0; iter < 3; ++iter) {
+      cut((total - b) / threads);
+      b = boundary_cost();
+    }
+  }
+  for (int t = 1; t < threads; ++t)
+    tp.pair_begin[std::size_t(t)] = std::size_t(
+        std::lower_bound(pairs.i.begin(), pairs.i.end(), tp.particle_begin[std::size_t(t)]) - pairs.i.begin());
+
   tp.boundary.clear();
   tp.is_boundary.assign(np, 0);
+  double bcost = 0.0;
   for (int u = 0; u < threads; ++u) {
     const std::uint32_t end = tp.particle_begin[std::size_t(u) + 1];
     for (std::size_t q = tp.pair_begin[std::size_t(u)]; q < tp.pair_begin[std::size_t(u) + 1]; ++q)
-      if (pairs.j[q] >= end) { tp.boundary.push_back(std::uint32_t(q)); tp.is_boundary[q] = 1; }
+      if (pairs.j[q] >= end) { tp.boundary.push_back(std::uint32_t(q)); tp.is_boundary[q] = 1; bcost += cost[q]; }
+  }
+  // Phase 1 shares: equal estimated cost.
+  {
+    double acc = 0.0;
+    int t = 1;
+    for (std::size_t b = 0; b < tp.boundary.size() && t < threads; ++b) {
+      while (t < threads && acc >= bcost * t / threads) tp.boundary_begin[std::size_t(t++)] = b;
+      acc += cost[tp.boundary[b]];
+    }
+    for (; t <= threads; ++t) tp.boundary_begin[std::size_t(t)] = tp.boundary.size();
   }
   // Per particle, the boundary pairs it is j of, in pair order.
   tp.in_start.assign(N + 1, 0);
@@ -206,10 +277,9 @@ struct PairSlots {
 
 // Phase 1: this thread's share of the boundary pairs, into their slots.
 template <bool Rot, class Kernel>
-[[gnu::flatten, gnu::noinline]] void boundary_pairs(const Kernel& compute, const ThreadPartition& tp, int tid, int nth,
+[[gnu::flatten, gnu::noinline]] void boundary_pairs(const Kernel& compute, const ThreadPartition& tp, int tid,
                                                     ThreadResults& my, const PairSlots& out) {
-  const std::size_t nb = tp.boundary.size();
-  for (std::size_t b = nb * std::size_t(tid) / std::size_t(nth); b < nb * std::size_t(tid + 1) / std::size_t(nth); ++b) {
+  for (std::size_t b = tp.boundary_begin[std::size_t(tid)]; b < tp.boundary_begin[std::size_t(tid) + 1]; ++b) {
     const std::size_t k = tp.boundary[b];
     compute(k, my, out.pair_F[k], out.pair_Ti[k], out.pair_Tj[k]);
   }
@@ -288,6 +358,7 @@ struct ParticleFinish {
           continue;
         }
         pc.touching[q] = 1;
+        my.platen_touching[s].push_back(std::uint32_t(q));
         my.platen_worst[s] = std::max(my.platen_worst[s], h / p.r[q]);
         const Vec3 n = -pl.normal;  // from the particle towards the platen
         const double arm = p.r[q] - h;
@@ -337,6 +408,8 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   std::vector<double> drift_max(static_cast<std::size_t>(nth), 0.0);
   SpinBarrier barrier(nth);
   const double rebuild_limit = rebuild_d2();
+  // Contacts change as the sample deforms: the cost-balanced partition is redone now and then.
+  const bool stale_partition = nth > 1 && step_count - partition.made_at_step >= ThreadPartition::kMaxAge;
   bool rebuilt = false;
   std::exception_ptr error;
 
@@ -359,7 +432,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       drift_max[std::size_t(tid)] = kick_drift<Rot>(p, x_at_build, N * std::size_t(tid) / std::size_t(nth),
                                                     N * std::size_t(tid + 1) / std::size_t(nth), dt);
       // Read before the barrier: thread 0 may change the partition after it.
-      const bool repartition = !partition.valid || partition.threads != nth;
+      const bool repartition = !partition.valid || partition.threads != nth || stale_partition;
       if (tid == 0) {
         for (auto& pl : platens) pl.point += dt * pl.velocity;
         ++step_count;
@@ -402,7 +475,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), pairs.torque_on_i.data(),
                             pairs.torque_on_j.data(), pairs.touching.data()};
       if (!tp.boundary.empty()) {
-        boundary_pairs<Rot>(compute, tp, tid, nth, my, slots);
+        boundary_pairs<Rot>(compute, tp, tid, my, slots);
         barrier.wait();
       }
       own_pairs<Rot>(compute, tp, tid, my, slots);
@@ -447,8 +520,10 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     const PlatenContacts& pc = platen_contacts[s];
     Vec3 total = Vec3::Zero();
     int cnt = 0;
-    for (std::size_t q = 0; q < p.size(); ++q)  // fixed order: deterministic sum
-      if (pc.touching[q]) { total -= pc.force[q]; ++cnt; }
+    // In particle order (threads own ascending ranges): deterministic sum, and serial work
+    // proportional to the contacts rather than to N.
+    for (const auto& r : results)
+      for (const std::uint32_t q : r.platen_touching[s]) { total -= pc.force[q]; ++cnt; }
     platens[s].force = total;
     platens[s].contacts = cnt;
   }

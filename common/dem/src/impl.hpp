@@ -42,6 +42,13 @@ struct ThreadPartition {
   std::vector<std::uint32_t> boundary;
   std::vector<std::uint8_t> is_boundary;
   std::vector<std::uint32_t> in_start, in_pair;
+  // --- issue 12 (load balance), speed only: results do not depend on the partition ---
+  // The boundary pairs computed by thread t in phase 1: boundary[boundary_begin[t] ..
+  // boundary_begin[t + 1]), cut by estimated cost; the step count at which the partition
+  // was made (it is redone every ThreadPartition::kMaxAge steps as contacts change).
+  std::vector<std::size_t> boundary_begin;
+  long long made_at_step = 0;
+  static constexpr long long kMaxAge = 500;
 };
 
 // Cell grid of a neighbour build.
