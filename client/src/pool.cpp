@@ -151,14 +151,14 @@ LocalPool::LocalPool(const std::string& db, int workers, int threads, const std:
 
 LocalPool::~LocalPool() { stop(); }
 
-json LocalPool::first_request(const std::string& op, const json& args) {
+json LocalPool::first_request(const std::string& op, const json& args, const std::string& what) {
   auto& s = *impl_;
   std::string gone;
   for (int attempt = 0;; ++attempt) {
     if (s.children.any_exited(gone)) {
       const std::string why = last_lines(s.log, 2);
       s.children.stop();
-      throw ClientError(kError, gone + " exited before the work was submitted: " + why + " (see " + s.log + ")");
+      throw ClientError(kError, gone + " exited before the " + what + " was submitted: " + why + " (see " + s.log + ")");
     }
     try {
       return s.connection->request(op, args);

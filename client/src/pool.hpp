@@ -20,7 +20,8 @@ class LocalPool {
   // The first request: retried while the coordinator starts; a coordinator that exits
   // first (database not creatable, held by another coordinator) is reported at once with
   // its last log lines, not as "no answer".
-  nlohmann::json first_request(const std::string& op, const nlohmann::json& args);
+  // `what` names the work in that message ("job", "study").
+  nlohmann::json first_request(const std::string& op, const nlohmann::json& args, const std::string& what = "job");
   Connection& connection();
   // Throws ClientError naming the child (and the log) if one exited early.
   void check_children();

@@ -284,7 +284,7 @@ int cmd_study_run(const std::string& file, const std::string& db_file, int worke
   for (const auto& p : points) submitted_points.push_back({{"values", p.values}, {"spec", p.spec}});
   json r;
   try {
-    r = pool.first_request("study_submit", {{"study", study}, {"points", submitted_points}});
+    r = pool.first_request("study_submit", {{"study", study}, {"points", submitted_points}}, "study");
   } catch (const ClientError& e) {
     if (e.code == kBadSpec) throw ClientError(e.code, file + ": " + e.what());
     throw;
