@@ -6,6 +6,7 @@
 #include "powdem/proto/envelope.hpp"
 #include "report.hpp"
 #include "report_data.hpp"
+#include "sim.hpp"
 #include "study.hpp"
 
 namespace {
@@ -81,6 +82,10 @@ int main(int argc, char** argv) {
   sim->add_option("--sample", sample, "crush the particles of this x y z r file");
   sim->add_option("--threads", threads, "OpenMP threads")->capture_default_str();
   sim->add_option("--replica", replica, "replica index whose seed to use")->capture_default_str();
+  SimOptions sim_options;
+  sim->add_option("--checkpoint-every", sim_options.checkpoint_every,
+                  "write OUT/checkpoint.bin at this wall-time interval (seconds)");
+  sim->add_flag("--resume", sim_options.resume, "continue from OUT/checkpoint.bin");
   std::string db_file;  // results|weibull|curves --db: read the database file, no coordinator
   for (auto* sc : {results, weibull, curves}) sc->add_option("--db", db_file, "read this database file directly (read-only)");
   ReportCli report_cli;
@@ -118,7 +123,14 @@ int main(int argc, char** argv) {
     if (name == "study" && study_list->parsed()) return cmd_study_list(nullptr, study_db, json_out);
     if (name == "report" || name == "study") return run_report_command(name, report_cli, json_out);
     if (!db_file.empty()) return cmd_db_query(name, db_file, job, out_dir, json_out);
-    if (name == "sim") return cmd_sim(spec_file, out_dir, sample, threads, replica);
+    if (name == "sim") {
+      sim_options.spec_file = spec_file;
+      sim_options.out_dir = out_dir;
+      sim_options.sample = sample;
+      sim_options.threads = threads;
+      sim_options.replica = replica;
+      return cmd_sim(sim_options);
+    }
     Connection c(co);
     if (name == "submit") return cmd_submit(c, spec_file, json_out);
     if (name == "status") return cmd_status(c, status_job->count() ? std::optional<long long>(job) : std::nullopt, json_out);

@@ -41,7 +41,8 @@ add_library(powdem_runner STATIC
   runner/src/test_types.cpp
   runner/src/crush_runner.cpp
   runner/src/compact_runner.cpp
-  runner/src/packing_cache.cpp)
+  runner/src/packing_cache.cpp
+  runner/src/checkpoint_file.cpp)
 target_include_directories(powdem_runner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/runner/include)
 target_link_libraries(powdem_runner
   PUBLIC powdem_io powdem_scene powdem_analysis powdem_options

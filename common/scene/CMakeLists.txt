@@ -13,6 +13,7 @@ add_library(powdem_scene STATIC
   src/compact_cell.cpp
   src/compact_measure.cpp
   src/compact_pack.cpp
-  src/compact_spec.cpp)
+  src/compact_spec.cpp
+  src/scene_bytes.cpp)
 target_include_directories(powdem_scene PUBLIC include)
 target_link_libraries(powdem_scene PUBLIC powdem_dem powdem_analysis powdem_options PRIVATE powdem_warnings)

@@ -9,6 +9,7 @@
 #include "powdem/scene/crush.hpp"  // Cancelled
 #include "powdem/scene/crush_summary.hpp"
 #include "powdem/scene/loading.hpp"
+#include "scene_bytes.hpp"
 
 namespace powdem::scene {
 
@@ -47,13 +48,52 @@ dem::System make_compact_system(const CompactSpec& spec, const VolumeElement& ve
   return sys;
 }
 
-CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElement& ve, const CompactObserver& observer) {
+namespace {
+
+constexpr char kCompactMagic[9] = "PDMCMPCT";
+constexpr std::uint32_t kCompactVersion = 1;
+static_assert(sizeof(CompactPoint) == 104, "CompactPoint is saved as bytes in checkpoints: no padding");
+
+// What the compaction loop carries from step to step besides the System (all of it goes
+// into a checkpoint, with the volume element and the packing record).
+struct CompactLoop {
+  double Lz = 0.0, density = 0.0, next_point = 0.0;
+  std::uint64_t next_snapshot = 0;
+  std::vector<CompactPoint> curve;
+  double wall_before = 0.0, compact_before = 0.0;  // seconds spent before the checkpoint
+};
+
+std::vector<std::uint8_t> save_compact(const VolumeElement& ve, const PackStats& pack, const CompactLoop& L,
+                                       const std::vector<CompactPoint>& curve, const CurveRecorder& recorder,
+                                       const dem::System& sys, double wall, double compact_seconds) {
+  dem::ByteWriter w;
+  w.header(kCompactMagic, kCompactVersion);
+  detail::save_volume_element(w, ve);
+  detail::save_pack_stats(w, pack);
+  w.put(L.Lz);
+  w.put(L.density);
+  w.put(L.next_point);
+  w.put(L.next_snapshot);
+  w.put_vector(curve);
+  recorder.save(w);
+  w.put(wall);
+  w.put(compact_seconds);
+  w.put_bytes(sys.save_state());
+  return w.finish();
+}
+
+// The compaction stage; `resume`: a checkpoint's reader positioned after the volume element
+// and the packing record, or null. wall_before: seconds the replica spent before the stage.
+CompactResult run_compaction(const CompactSpec& spec, const VolumeElement& ve, const PackStats& pack,
+                             const CompactObserver& observer, dem::ByteReader* resume, double wall_before) {
   const auto t0 = Clock::now();
   const Numerics& num = spec.numerics;
   const CompactNumerics& cn = spec.compact.numerics;
   const bool aggregate = spec.bond_state == BondState::Aggregate;
   const double d_mean = ve.mean_diameter;
   CompactResult out;
+  out.packing = pack;
+  out.pack_seconds = pack.seconds;
   out.samples = ve.samples();
   out.particles = ve.size();
   out.internal_density = ve.internal_density;
@@ -97,14 +137,16 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
   sys.set_strain_rate(dem::Vec3(0.0, 0.0, -rate));
 
   const double Lx = ve.box.x(), Ly = ve.box.y(), Lz0 = ve.box.z(), A = Lx * Ly;
-  double Lz = Lz0;
   const int npts = std::max(1, num.curve_points);
   const double d_rho = (rho_f - rho0) / npts;
-  double next_point = rho0 + d_rho;
   std::vector<double> snaps = spec.compact.snapshot_densities;
   std::sort(snaps.begin(), snaps.end());
-  std::size_t next_snapshot = 0;
-  while (next_snapshot < snaps.size() && snaps[next_snapshot] < rho0) ++next_snapshot;
+  CompactLoop L;
+  L.Lz = Lz0;
+  L.density = rho0;
+  L.next_point = rho0 + d_rho;
+  while (L.next_snapshot < snaps.size() && snaps[L.next_snapshot] < rho0) ++L.next_snapshot;
+  L.wall_before = wall_before;
 
   // The curve recorder (curve_recorder.hpp) averages the channels over each interval:
   // channel 0 the axial virial stress, 1 the lateral one, 2.. the axial force below each
@@ -112,6 +154,23 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
   const int planes = std::max(2, cn.imbalance_planes);
   const int every = std::max(1, cn.stress_every);
   CurveRecorder recorder(2 + std::size_t(planes));
+  if (resume) {
+    dem::ByteReader& r = *resume;
+    r.get(L.Lz);
+    r.get(L.density);
+    r.get(L.next_point);
+    r.get(L.next_snapshot);
+    r.get_vector(out.curve);
+    recorder.restore(r);
+    r.get(L.wall_before);
+    r.get(L.compact_before);
+    sys.restore_state(r.get_bytes());
+    r.expect_end();
+  }
+  double& Lz = L.Lz;
+  double& density = L.density;
+  double& next_point = L.next_point;
+  auto& next_snapshot = L.next_snapshot;
   std::vector<double> G, channels(2 + std::size_t(planes));
   auto sample_stress = [&] {
     const Eigen::Matrix3d s = sys.virial_stress(A * Lz);
@@ -143,8 +202,16 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
   };
 
   const auto t_compact = Clock::now();
-  double density = rho0;
   const long long check_every = 100;
+  const bool checkpoints = observer.want_checkpoint && observer.checkpoint;
+  auto write_checkpoint = [&] {
+    observer.checkpoint(save_compact(ve, pack, L, out.curve, recorder, sys, L.wall_before + seconds_since(t0),
+                                     L.compact_before + seconds_since(t_compact)),
+                        {CompactStage::Compact, density, rho_f, rho0, sys.step_count()});
+  };
+  // The packed volume element is what is long to redo (docs/COMPACTION.md, "Checkpoints").
+  if (checkpoints && !resume) write_checkpoint();
+  try {
   while (true) {
     Lz *= shrink;
     sys.set_box(Vec3::Zero(), Vec3(Lx, Ly, Lz));
@@ -168,12 +235,25 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
         break;
       }
     }
+    if (checkpoints && observer.want_checkpoint()) write_checkpoint();
+  }
+  } catch (const dem::NumericalError& e) {
+    // A guard after some curve ends the compaction there with its curve (the densities
+    // reached were reached quasi-statically; docs/COMPACTION.md, "Numerical guards"); a
+    // blow-up to a non-finite state, or a guard before kMinCurveForGuardStop points, fails it.
+    const dem::GuardKind kind = dem::guard_kind(e);
+    if (kind == dem::GuardKind::NonFinite || out.curve.size() < kMinCurveForGuardStop) throw;
+    const long long step = dem::guard_step(e);
+    out.stopped_by = StoppedBy{dem::guard_name(kind), e.what(), step >= 0 ? step : sys.step_count(), 1.0 - Lz / Lz0};
+    density = rho0 * Lz0 / Lz;
+    out.stopped_density = density;
   }
   out.steps = sys.step_count();
   out.max_overlap = recorder.max_overlap();
   out.rebuilds = sys.rebuild_count();
-  out.compact_seconds = seconds_since(t_compact);
-  out.final_density = density;
+  out.compact_seconds = L.compact_before + seconds_since(t_compact);
+  // With a guard stop: the state of the last curve point (its stresses are the final ones).
+  out.final_density = out.stopped_by ? out.curve.back().relative_density : density;
   out.final_stress_axial = out.curve.back().stress_axial;
   out.final_stress_lateral = out.curve.back().stress_lateral;
   out.lateral_ratio = out.final_stress_axial > 0.0 ? out.final_stress_lateral / out.final_stress_axial : 0.0;
@@ -231,10 +311,16 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
   out.quasi_static = out.mean_energy_ratio <= cn.energy_ratio_max;
   if (out.final_stress_axial > 0.0) out.inertial_number = rate * inertial_time(d_mean, rho_s, out.final_stress_axial);
   if (observer.snapshot) observer.snapshot(density, sys, ve);
-  out.wall_seconds = seconds_since(t0);
+  out.wall_seconds = L.wall_before + seconds_since(t0);
   out.particle_steps_per_second =
       out.compact_seconds > 0.0 ? double(out.particles) * double(out.steps) / out.compact_seconds : 0.0;
   return out;
+}
+
+}  // namespace
+
+CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElement& ve, const CompactObserver& observer) {
+  return run_compaction(spec, ve, PackStats{}, observer, nullptr, 0.0);
 }
 
 CompactResult compact(const CompactSpec& spec, const Packing& packing, const CompactObserver& observer) {
@@ -248,11 +334,21 @@ CompactResult compact(const CompactSpec& spec, const Packing& packing, const Com
       return observer.progress({CompactStage::Pack, density, spec.compact.packing_density, spec.compact.numerics.initial_density, steps});
     };
   const PackStats pack = pack_volume_element(ve, spec, pp);
-  CompactResult r = compact_volume_element(spec, ve, observer);
-  r.packing = pack;
-  r.pack_seconds = pack.seconds;
-  r.wall_seconds = seconds_since(t0);
-  return r;
+  return run_compaction(spec, ve, pack, observer, nullptr, seconds_since(t0));
+}
+
+CompactResult compact_resume(const CompactSpec& spec, std::span<const std::uint8_t> checkpoint,
+                             const CompactObserver& observer) {
+  dem::ByteReader r(checkpoint, "compaction checkpoint");
+  r.header(kCompactMagic, kCompactVersion);
+  VolumeElement ve;
+  PackStats pack;
+  detail::restore_volume_element(r, ve);
+  detail::restore_pack_stats(r, pack);
+  if (ve.samples() != std::size_t(spec.compact.samples))
+    r.fail("holds " + std::to_string(ve.samples()) + " samples, the spec asks for " +
+           std::to_string(spec.compact.samples));
+  return run_compaction(spec, ve, pack, observer, &r, 0.0);
 }
 
 }  // namespace powdem::scene

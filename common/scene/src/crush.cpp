@@ -4,9 +4,11 @@
 #include <chrono>
 #include <cmath>
 #include "powdem/analysis/rumpf.hpp"
+#include "powdem/analysis/strength.hpp"
 #include "powdem/scene/crush_summary.hpp"
 #include "powdem/scene/curve_recorder.hpp"
 #include "powdem/scene/loading.hpp"
+#include "scene_bytes.hpp"
 
 namespace powdem::scene {
 
@@ -83,7 +85,67 @@ CurvePoint crush_point(const CurveRecorder::Point& p, double area) {
 
 }  // namespace
 
-CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const CrushObserver& observer) {
+namespace {
+
+constexpr char kCrushMagic[9] = "PDMCRUSH";
+constexpr std::uint32_t kCrushVersion = 1;
+static_assert(sizeof(CurvePoint) == 64, "CurvePoint is saved as bytes in checkpoints: no padding");
+
+// What the loading loop carries from step to step besides the System (all of it goes into a
+// checkpoint): the quantities of the prepared sample measured before loading, the loading
+// controller, the curve recorder's open interval, the strength watch, the next curve point
+// and snapshot, the curve so far and the wall time already spent.
+struct CrushLoop {
+  double coordination = 0.0, rumpf = 0.0, base_rate = 0.0;
+  LoadingController load;
+  CurveRecorder recorder{2};  // channels: axial force on the top platen, on the bottom one
+  StrengthWatch watch;
+  double next_point = 0.0;
+  std::uint64_t next_snapshot = 0;
+  std::vector<CurvePoint> curve;
+  double wall_before = 0.0, prep_seconds = 0.0;  // of the run before the checkpoint
+};
+
+std::vector<std::uint8_t> save_crush(const Preparation& prep, const CrushLoop& L, const dem::System& sys,
+                                     double wall_now) {
+  dem::ByteWriter w;
+  w.header(kCrushMagic, kCrushVersion);
+  detail::save_preparation(w, prep);
+  w.put(L.coordination);
+  w.put(L.rumpf);
+  w.put(L.base_rate);
+  L.load.save(w);
+  L.recorder.save(w);
+  L.watch.save(w);
+  w.put(L.next_point);
+  w.put(L.next_snapshot);
+  w.put_vector(L.curve);
+  w.put(wall_now);
+  w.put(L.prep_seconds);
+  w.put_bytes(sys.save_state());
+  return w.finish();
+}
+
+// A crushing run from the strength's point of view: has the curve so far established it?
+// The drop detector (docs/ANALYSIS.md) has confirmed a clear drop, and the curve went on
+// at least kStrengthMargin of strain past the strength the summary reports.
+constexpr double kStrengthMargin = 0.02;
+bool strength_established(const CrushResult& r) {
+  if (r.curve.size() < 3) return false;
+  std::vector<double> strain, stress, breaks;
+  for (const auto& p : r.curve) {
+    strain.push_back(p.strain);
+    stress.push_back(p.stress);
+    breaks.push_back(p.breaks_tensile + p.breaks_shear);
+  }
+  const auto st = analysis::analyse_strength(strain, stress, breaks);
+  return st.drop_found && r.strength > 0.0 && r.curve.back().strain >= r.strain_at_strength + kStrengthMargin;
+}
+
+// The scene: `resume` holds a checkpoint's reader positioned after the preparation, or is
+// null for a run from the start.
+CrushResult run_crush(const CrushSpec& spec, const Preparation& prepared, const CrushObserver& observer,
+                      dem::ByteReader* resume, double prep_seconds) {
   const auto t0 = Clock::now();
   const Numerics& num = spec.numerics;
   const CrushNumerics& cnum = spec.crush.numerics;
@@ -102,64 +164,129 @@ CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const Crus
   out.bonds = setup.bonds;
   out.contact_time = setup.contact_time;
   out.time_step = setup.time_step;
-  sys.evaluate();
-  out.coordination = mean_coordination(sys);
-  out.rumpf = rumpf_estimate(spec, out.relative_density, out.coordination, d_mean);
-
-  // Loading (docs/CRUSHING.md): the axial strain rate per contact time, or at a target
-  // inertial number from the Rumpf estimate, split equally between the two platens.
   const double rho = spec.material.density * num.mass_scaling;
-  const double base_rate = base_strain_rate(
-      {cnum.loading_rate, cnum.inertial_number, out.contact_time, d_mean, rho, out.rumpf});
-  out.loading_rate_used = base_rate * out.contact_time;
-  LoadingController load(base_rate, cnum.adaptive_boost, cnum.energy_ratio_target, out.sample_height, out.time_step);
+  const double d_strain = spec.crush.strain_max / std::max(1, num.curve_points);
+  std::vector<double> snaps = spec.crush.snapshot_strains;
+  std::sort(snaps.begin(), snaps.end());
+
+  CrushLoop L;
+  if (!resume) {
+    sys.evaluate();
+    L.coordination = mean_coordination(sys);
+    L.rumpf = rumpf_estimate(spec, out.relative_density, L.coordination, d_mean);
+    // Loading (docs/CRUSHING.md): the axial strain rate per contact time, or at a target
+    // inertial number from the Rumpf estimate, split equally between the two platens.
+    L.base_rate = base_strain_rate({cnum.loading_rate, cnum.inertial_number, out.contact_time, d_mean, rho, L.rumpf});
+    L.load = LoadingController(L.base_rate, cnum.adaptive_boost, cnum.energy_ratio_target, out.sample_height,
+                               out.time_step);
+    L.next_point = d_strain;
+  } else {
+    dem::ByteReader& r = *resume;
+    r.get(L.coordination);
+    r.get(L.rumpf);
+    r.get(L.base_rate);
+    L.load.restore(r);
+    L.recorder.restore(r);
+    L.watch.restore(r);
+    r.get(L.next_point);
+    r.get(L.next_snapshot);
+    r.get_vector(L.curve);
+    r.get(L.wall_before);
+    r.get(L.prep_seconds);
+    sys.restore_state(r.get_bytes());
+    r.expect_end();
+  }
+  out.coordination = L.coordination;
+  out.rumpf = L.rumpf;
+  out.loading_rate_used = L.base_rate * out.contact_time;
+  out.curve = std::move(L.curve);
+  out.prep_seconds = resume ? L.prep_seconds : prep_seconds;
+  LoadingController& load = L.load;
+  CurveRecorder& recorder = L.recorder;
   // The stress normalisation: the cross-section of the sphere of the sample's solid volume at
   // its internal density (docs/CRUSHING.md, "Stress and strain"), not the enclosing sphere.
   const double area = dem::pi * out.sample_radius * out.sample_radius;
-  CurveRecorder recorder(2);  // channels: axial force on the top platen, on the bottom one
-  StrengthWatch watch;
-  const double d_strain = spec.crush.strain_max / std::max(1, num.curve_points);
-  double next_point = d_strain;
-  std::vector<double> snaps = spec.crush.snapshot_strains;
-  std::sort(snaps.begin(), snaps.end());
-  std::size_t next_snapshot = 0;
   const long long check_every = 100;
+  const bool checkpoints = observer.want_checkpoint && observer.checkpoint;
 
-  while (load.strain() < spec.crush.strain_max) {
-    const double speed = load.closing_speed();
-    const double v = 0.5 * speed;
-    sys.set_platen_velocity(0, Vec3(0, 0, v));
-    sys.set_platen_velocity(1, Vec3(0, 0, -v));
-    sys.step();
-    const double forces[2] = {sys.platens()[1].force.z(), sys.platens()[0].force.z()};
-    recorder.sample(sys, forces);
-    load.advance(speed);
-    const double strain = load.strain();
-    if (sys.step_count() % check_every == 0) {
-      if (load.adaptive()) load.adapt(sys.energies());
-      if (observer.progress && !observer.progress({strain, spec.crush.strain_max, sys.step_count()}))
-        throw Cancelled("replica cancelled at strain " + std::to_string(strain));
+  try {
+    while (load.strain() < spec.crush.strain_max) {
+      const double speed = load.closing_speed();
+      const double v = 0.5 * speed;
+      sys.set_platen_velocity(0, Vec3(0, 0, v));
+      sys.set_platen_velocity(1, Vec3(0, 0, -v));
+      try {
+        sys.step();
+      } catch (const dem::NumericalError&) {
+        load.advance(speed);  // the strain of the step at which the guard fired
+        throw;
+      }
+      const double forces[2] = {sys.platens()[1].force.z(), sys.platens()[0].force.z()};
+      recorder.sample(sys, forces);
+      load.advance(speed);
+      const double strain = load.strain();
+      if (sys.step_count() % check_every == 0) {
+        if (load.adaptive()) load.adapt(sys.energies());
+        if (observer.progress && !observer.progress({strain, spec.crush.strain_max, sys.step_count()}))
+          throw Cancelled("replica cancelled at strain " + std::to_string(strain));
+      }
+      for (; L.next_snapshot < snaps.size() && strain >= snaps[L.next_snapshot]; ++L.next_snapshot)
+        if (observer.snapshot) observer.snapshot(snaps[L.next_snapshot], sys);
+      if (strain >= L.next_point) {
+        out.curve.push_back(crush_point(recorder.close(sys, strain), area));
+        L.next_point += d_strain;
+        if (L.watch.certain_after(strain, out.curve.back().stress) && cnum.stop_at_strength) break;
+      }
+      if (checkpoints && observer.want_checkpoint()) {
+        L.curve = out.curve;
+        L.prep_seconds = out.prep_seconds;
+        observer.checkpoint(save_crush(prepared, L, sys, L.wall_before + seconds_since(t0)),
+                            {strain, spec.crush.strain_max, sys.step_count()});
+        L.curve.clear();
+      }
     }
-    for (; next_snapshot < snaps.size() && strain >= snaps[next_snapshot]; ++next_snapshot)
-      if (observer.snapshot) observer.snapshot(snaps[next_snapshot], sys);
-    if (strain >= next_point) {
-      out.curve.push_back(crush_point(recorder.close(sys, strain), area));
-      next_point += d_strain;
-      if (watch.certain_after(strain, out.curve.back().stress) && cnum.stop_at_strength) break;
-    }
+  } catch (const dem::NumericalError& e) {
+    // A guard after the strength is established ends the run with what it has
+    // (docs/CRUSHING.md, "Numerical guards after the strength"); before, or a blow-up to a
+    // non-finite state, it fails the run as it always did.
+    const dem::GuardKind kind = dem::guard_kind(e);
+    if (kind == dem::GuardKind::NonFinite) throw;
+    CrushResult trial = out;  // (summarise_crush adds up the breaks: on a copy)
+    trial.fragments = final_fragments(sys, aggregate);
+    summarise_crush(trial, {aggregate, cnum.imbalance_max, L.base_rate, d_mean, rho});
+    if (!strength_established(trial)) throw;
+    const long long step = dem::guard_step(e);
+    out.stopped_by = StoppedBy{dem::guard_name(kind), e.what(), step >= 0 ? step : sys.step_count(), load.strain()};
   }
   out.steps = sys.step_count();
   out.strain_reached = load.strain();
   out.max_overlap = recorder.max_overlap();
 
   out.fragments = final_fragments(sys, aggregate);
-  summarise_crush(out, {aggregate, cnum.imbalance_max, base_rate, d_mean, rho});
+  summarise_crush(out, {aggregate, cnum.imbalance_max, L.base_rate, d_mean, rho});
   out.escaped = sys.escaped().size();
   if (observer.snapshot) observer.snapshot(out.strain_reached, sys);
-  out.wall_seconds = seconds_since(t0);
+  out.wall_seconds = L.wall_before + seconds_since(t0);
   out.particle_steps_per_second = out.wall_seconds > 0 ? double(s.x.size()) * out.steps / out.wall_seconds : 0.0;
-  out.platen_speed = 0.5 * base_rate * out.sample_height;
+  out.platen_speed = 0.5 * L.base_rate * out.sample_height;
   return out;
+}
+
+}  // namespace
+
+CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const CrushObserver& observer) {
+  return run_crush(spec, prepared, observer, nullptr, 0.0);
+}
+
+CrushResult crush_resume(const CrushSpec& spec, std::span<const std::uint8_t> checkpoint, const CrushObserver& observer) {
+  dem::ByteReader r(checkpoint, "crushing checkpoint");
+  r.header(kCrushMagic, kCrushVersion);
+  Preparation prep;
+  detail::restore_preparation(r, prep);
+  if (prep.sample.x.size() != std::size_t(spec.particles) && spec.sample.sample_file.empty())
+    r.fail("holds a sample of " + std::to_string(prep.sample.x.size()) + " particles, the spec asks for " +
+           std::to_string(spec.particles));
+  return run_crush(spec, prep, observer, &r, 0.0);
 }
 
 CrushResult crush_particles(const CrushSpec& spec, const Sample& sample, const CrushObserver& observer, bool prepare) {
@@ -172,7 +299,7 @@ CrushResult crush_particles(const CrushSpec& spec, const Sample& sample, const C
     prep = prepare_agglomerate(sample, spec.material, spec.numerics, prepare);
   }
   const double prep_s = seconds_since(t0);
-  CrushResult r = crush(spec, prep, observer);
+  CrushResult r = run_crush(spec, prep, observer, nullptr, prep_s);
   r.prep_seconds = prep_s;
   return r;
 }

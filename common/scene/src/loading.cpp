@@ -24,6 +24,13 @@ void LoadingController::adapt(const dem::Energies& e) {
   else if (ratio > target_) boost_ = std::max(1.0, boost_ / 1.5);
 }
 
+void LoadingController::save(dem::ByteWriter& w) const {
+  for (double v : {base_rate_, max_boost_, target_, H0_, dt_, boost_, approach_, strain_}) w.put(v);
+}
+void LoadingController::restore(dem::ByteReader& r) {
+  for (double* v : {&base_rate_, &max_boost_, &target_, &H0_, &dt_, &boost_, &approach_, &strain_}) r.get(*v);
+}
+
 bool StrengthWatch::certain_after(double strain, double stress) {
   if (stress > run_max_) {
     run_max_ = stress;

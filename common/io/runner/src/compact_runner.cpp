@@ -100,7 +100,8 @@ std::string curve_csv(const scene::CompactResult& r) {
 
 nlohmann::json compact_default_spec() { return compact_spec_to_json(scene::CompactSpec{}); }
 
-ReplicaOutput run_compact(const json& spec_json, const ReplicaOptions& options, const ProgressFn& progress) {
+ReplicaOutput run_compact(const json& spec_json, const ReplicaOptions& options, const ProgressFn& progress,
+                          const SceneCheckpoints& checkpoints) {
   const scene::CompactSpec spec = parse_compact_spec(spec_json);  // throws SpecError naming the field
   scene::CompactObserver obs;
   if (progress)
@@ -119,16 +120,29 @@ ReplicaOutput run_compact(const json& spec_json, const ReplicaOptions& options, 
       detail::write_snapshot(options.out_dir, final ? "final" : "rho" + detail::strain_tag(density), sys);
     };
   }
+  if (checkpoints.due) {
+    obs.want_checkpoint = checkpoints.due;
+    obs.checkpoint = [&](std::vector<std::uint8_t> bytes, const scene::CompactProgress& p) {
+      const double strain = p.density > 0.0 ? 1.0 - p.start / p.density : 0.0;  // as the progress above
+      checkpoints.write(std::move(bytes), p.steps, strain, 1.0 - p.start / spec.compact.final_density);
+    };
+  }
   scene::CompactResult r;
   detail::SampleSource src;
   detail::guarded([&] {
     src = detail::sample_source(spec);
     if (!src.packing) throw SpecError("/sample/sample_file: a compact job cuts its samples from the packing");
-    r = scene::compact(spec, *src.packing, obs);
+    // A resume holds the packed volume element: nothing is prepared or packed again.
+    r = checkpoints.resume.empty() ? scene::compact(spec, *src.packing, obs)
+                                   : scene::compact_resume(spec, checkpoints.resume, obs);
   });
   ReplicaOutput out;
   out.result = detail::result_core("compact", spec, core_of(spec, r), &*src.packing, compact_spec_to_json(spec));
   out.result["compact"] = compact_block(r);
+  if (r.stopped_by) {
+    out.result["stopped_by"] = detail::stopped_by_json(*r.stopped_by);
+    out.result["stopped_by"]["density"] = r.stopped_density;
+  }
   out.curve_csv = curve_csv(r);
   detail::write_outputs(options, out, nullptr);
   return out;

@@ -79,7 +79,8 @@ std::string curve_csv(const scene::CrushResult& r) {
 
 nlohmann::json crush_default_spec() { return crush_spec_to_json(scene::CrushSpec{}); }
 
-ReplicaOutput run_crush(const json& spec_json, const ReplicaOptions& options, const ProgressFn& progress) {
+ReplicaOutput run_crush(const json& spec_json, const ReplicaOptions& options, const ProgressFn& progress,
+                        const SceneCheckpoints& checkpoints) {
   const scene::CrushSpec spec = parse_crush_spec(spec_json);  // throws SpecError naming the field
   scene::CrushObserver obs;
   if (progress)
@@ -91,17 +92,26 @@ ReplicaOutput run_crush(const json& spec_json, const ReplicaOptions& options, co
       detail::write_snapshot(options.out_dir, final ? "final" : detail::strain_tag(strain), sys);
     };
   }
+  if (checkpoints.due) {
+    obs.want_checkpoint = checkpoints.due;
+    obs.checkpoint = [&](std::vector<std::uint8_t> bytes, const scene::CrushProgress& p) {
+      checkpoints.write(std::move(bytes), p.steps, p.strain, p.strain_max);
+    };
+  }
   scene::CrushResult r;
   detail::SampleSource src;
   detail::guarded([&] {
     src = detail::sample_source(spec);
-    r = src.sample ? scene::crush_particles(spec, *src.sample, obs, /*prepare=*/false)  // as exported: already prepared
-                   : scene::crush_replica(spec, *src.packing, obs);
+    if (!checkpoints.resume.empty()) r = scene::crush_resume(spec, checkpoints.resume, obs);  // holds the prepared sample
+    else
+      r = src.sample ? scene::crush_particles(spec, *src.sample, obs, /*prepare=*/false)  // as exported: already prepared
+                     : scene::crush_replica(spec, *src.packing, obs);
   });
   ReplicaOutput out;
   out.result = detail::result_core("crush", spec, core_of(spec, r), src.packing ? &*src.packing : nullptr,
                                    crush_spec_to_json(spec));
   out.result["crush"] = crush_block(r);
+  if (r.stopped_by) out.result["stopped_by"] = detail::stopped_by_json(*r.stopped_by);
   out.curve_csv = curve_csv(r);
   detail::write_outputs(options, out, src.packing ? &r.preparation.sample : nullptr);
   return out;

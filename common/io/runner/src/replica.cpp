@@ -1,8 +1,10 @@
 // run_replica: the spec's "test" picks the runner from the test type table.
 #include "powdem/io/replica.hpp"
 
+#include <chrono>
 #include <filesystem>
 #include <omp.h>
+#include "checkpoint_envelope.hpp"
 #include "powdem/io/test_types.hpp"
 #include "powdem/scene/random.hpp"
 
@@ -28,7 +30,45 @@ ReplicaOutput run_replica(const json& spec, const ReplicaOptions& options, const
     fs::create_directories(options.out_dir, ec);
     if (ec) throw RunError("cannot create output folder " + options.out_dir + ": " + ec.message());
   }
-  return type->run(spec, options, progress);
+
+  // Checkpoints: the resume bytes must be a checkpoint of this test and this spec; new ones
+  // are wrapped with both (docs/FORMATS.md, "Checkpoints").
+  const ReplicaCheckpoints& ck = options.checkpoints;
+  const bool writing = ck.write && (ck.due || ck.every_seconds > 0.0);
+  const bool resuming = !ck.resume.empty();
+  std::uint64_t hash = 0;
+  if (writing || resuming) hash = spec_hash(spec);
+  SceneCheckpoints scene;
+  if (resuming) {
+    CheckpointSummary got;
+    scene.resume = detail::unwrap_checkpoint(ck.resume, got);
+    if (got.test != test)
+      throw CheckpointError("checkpoint of a '" + got.test + "' replica, the spec is a '" + test + "' test");
+    if (got.spec_hash != hash)
+      throw CheckpointError("checkpoint of another spec (its spec hash " + std::to_string(got.spec_hash) +
+                            ", this spec's " + std::to_string(hash) + ")");
+  }
+  if (writing) {
+    if (ck.due) {
+      scene.due = ck.due;
+    } else {
+      using Clock = std::chrono::steady_clock;
+      const auto every = std::chrono::duration<double>(ck.every_seconds);
+      scene.due = [every, last = Clock::now()]() mutable {
+        const auto now = Clock::now();
+        if (now - last < every) return false;
+        last = now;
+        return true;
+      };
+    }
+    scene.write = [&ck, &test, hash](std::vector<std::uint8_t> bytes, long long step, double strain, double strain_max) {
+      CheckpointSummary s{test, hash, step, strain, strain_max, 0};
+      std::vector<std::uint8_t> env = detail::wrap_checkpoint(s, bytes);
+      s.bytes = env.size();
+      ck.write(std::move(env), s);
+    };
+  }
+  return type->run(spec, options, progress, scene);
 }
 
 }  // namespace powdem::io

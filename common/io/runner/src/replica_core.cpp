@@ -7,7 +7,8 @@
 #include "powdem/io/text_file.hpp"
 #include "powdem/io/vtk.hpp"
 #include "powdem/io/xyzr.hpp"
-#include "powdem/scene/crush.hpp"  // scene::Cancelled
+#include "powdem/dem/bytes.hpp"
+#include "powdem/scene/crush.hpp"  // scene::Cancelled, StoppedBy
 
 namespace powdem::io::detail {
 
@@ -16,6 +17,8 @@ using nlohmann::json;
 void guarded(const std::function<void()>& body) {
   try {
     body();
+  } catch (const dem::CheckpointError& e) {
+    throw CheckpointError(e.what());
   } catch (const dem::NumericalError& e) {
     throw RunError(std::string("numerical failure: ") + e.what());
   } catch (const scene::Cancelled& e) {
@@ -90,6 +93,10 @@ json result_core(std::string_view test, const scene::SpecCore& spec, const CoreR
   if (q.energy_ratio_limit) j["quasi_static"]["energy_ratio_limit"] = *q.energy_ratio_limit;
   if (packing) j["packing"] = {{"particles", packing->x.size()}, {"fraction", packing->fraction}, {"coordination", packing->coordination}};
   return j;
+}
+
+json stopped_by_json(const scene::StoppedBy& s) {
+  return {{"guard", s.guard}, {"message", s.message}, {"step", s.step}, {"strain", s.strain}};
 }
 
 void write_outputs(const ReplicaOptions& options, const ReplicaOutput& out, const scene::Sample* initial) {

@@ -11,12 +11,14 @@
 #include "powdem/scene/spec_core.hpp"
 
 namespace powdem::dem { class System; }
+namespace powdem::scene { struct StoppedBy; }
 
 namespace powdem::io::detail {
 
 // Runs `body`, turning what the scenes throw into the runner's errors: a numerical guard
 // or any other failure is a RunError ("numerical failure: ..."), a cancellation a RunError,
-// std::invalid_argument (a spec the scene refuses) a SpecError.
+// std::invalid_argument (a spec the scene refuses) a SpecError, checkpoint bytes the scene
+// or the engine cannot use a CheckpointError.
 void guarded(const std::function<void()>& body);
 
 // Where a replica's particles come from: the spec's sample file (centred, taken as already
@@ -52,6 +54,9 @@ struct CoreResult {
 // test: the block's name; spec_json: the replica's spec with every default filled.
 nlohmann::json result_core(std::string_view test, const scene::SpecCore& spec, const CoreResult& core,
                            const scene::Packing* packing, nlohmann::json spec_json);
+
+// result.json's stopped_by: {guard, message, step, strain} (schemas/result.schema.json).
+nlohmann::json stopped_by_json(const scene::StoppedBy& s);
 
 // Writes result.json and curve.csv into options.out_dir (nothing if it is empty), and the
 // prepared sample as sample-initial.xyzr when given; a failed write is a RunError.

@@ -7,9 +7,11 @@
 namespace powdem::io {
 
 // One runner per test type, each in its own file (crush_runner.cpp, ...).
-ReplicaOutput run_crush(const nlohmann::json& spec, const ReplicaOptions& options, const ProgressFn& progress);
+ReplicaOutput run_crush(const nlohmann::json& spec, const ReplicaOptions& options, const ProgressFn& progress,
+                        const SceneCheckpoints& checkpoints);
 nlohmann::json crush_default_spec();
-ReplicaOutput run_compact(const nlohmann::json& spec, const ReplicaOptions& options, const ProgressFn& progress);
+ReplicaOutput run_compact(const nlohmann::json& spec, const ReplicaOptions& options, const ProgressFn& progress,
+                          const SceneCheckpoints& checkpoints);
 nlohmann::json compact_default_spec();
 
 namespace {

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <span>
 #include <vector>
 #include "powdem/dem/contact_laws.hpp"
 #include "powdem/dem/domain.hpp"
@@ -166,6 +167,21 @@ class System {
   // Particles frozen after leaving the domain (Guards::freeze_escaped), in the order they
   // left (ties by index).
   const std::vector<std::uint32_t>& escaped() const;
+
+  // Checkpoints (checkpoint.cpp; docs/FORMATS.md, "Checkpoints"). save_state() returns the
+  // whole state a run needs to continue exactly: particles (positions, velocities, angular
+  // velocities, forces and torques of the last step), the pair list in its order with the
+  // contact histories and bridge states, the positions at the last neighbour build, the
+  // cell and its strain rate, platens and their contact histories, step count, time, time
+  // step, material, guards, break log and escaped particles. Between steps it does not change
+  // the trajectory (nothing is rebuilt or reordered). restore_state() puts such bytes back
+  // into a System built the same way (same particles, radii, masses, physics, periodic axes,
+  // skin and number of platens), after which step() continues bit for bit as the saved
+  // System would have, for any thread count. Throws CheckpointError (bytes.hpp) naming what
+  // does not match, or for truncated, corrupt or other-version bytes; the System is then
+  // unchanged.
+  std::vector<std::uint8_t> save_state() const;
+  void restore_state(std::span<const std::uint8_t> bytes);
 
   struct Impl;
  private:

@@ -19,6 +19,18 @@ struct NumericalError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// Which guard stopped a run (guard_kind.cpp reads it off the engine's own messages): an
+// overlap between two particles or with a platen beyond Guards::max_overlap, a non-finite
+// position or velocity (a blow-up), a particle leaving the open domain (fast, or with
+// freezing off), a periodic cell shorter than two cut-offs.
+enum class GuardKind { PairOverlap, PlatenOverlap, NonFinite, LeftDomain, CellTooSmall, Other };
+GuardKind guard_kind(const NumericalError& e);
+// "pair_overlap", "platen_overlap", "non_finite", "left_domain", "cell_too_small", "other"
+// (the names result.json's stopped_by.guard uses).
+const char* guard_name(GuardKind kind);
+// The step in the message ("step N: ..."), or -1.
+long long guard_step(const NumericalError& e);
+
 // Flush denormal numbers to zero in the calling thread (MXCSR FTZ and DAZ). Stress-free
 // bridges far from a loaded platen see wave tails decaying into the denormal range, where
 // arithmetic is ~100x slower; values below 1e-308 are physically zero. Deterministic: the

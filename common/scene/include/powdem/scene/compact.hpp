@@ -8,7 +8,10 @@
 // Known limitation until the engine adds the cell's affine velocity to the contact kinematics:
 // tangential and bridge histories miss the affine part of the relative motion
 // (docs/COMPACTION.md).
+#include <cstdint>
 #include <functional>
+#include <optional>
+#include <span>
 #include <string>
 #include <vector>
 #include "powdem/dem/system.hpp"
@@ -61,6 +64,13 @@ struct CompactObserver {
   // Called at each of spec.compact.snapshot_densities and at the end, with the state and the
   // volume element (sample of each particle).
   std::function<void(double density, const dem::System&, const VolumeElement&)> snapshot;
+  // Checkpoints (docs/COMPACTION.md, "Checkpoints"): one when the compaction stage starts
+  // (the prepared and packed volume element: what is long to redo), then whenever
+  // want_checkpoint, polled after every compaction step, returns true. `checkpoint` gets the
+  // whole state as bytes, from which compact_resume() continues bit for bit. Writing one
+  // changes nothing in the run. None is written while the samples are prepared and packed.
+  std::function<bool()> want_checkpoint;
+  std::function<void(std::vector<std::uint8_t>, const CompactProgress&)> checkpoint;
 };
 
 struct CompactResult {
@@ -93,7 +103,13 @@ struct CompactResult {
   double time_step = 0.0, contact_time = 0.0;
   double wall_seconds = 0.0, prep_seconds = 0.0, pack_seconds = 0.0, compact_seconds = 0.0;
   double particle_steps_per_second = 0.0;  // compaction stage
+  // Set when a numerical guard fired after at least kMinCurveForGuardStop curve points: the
+  // run ended there with the curve so far (docs/COMPACTION.md, "Numerical guards"); before,
+  // the guard's dem::NumericalError propagates. strain: the cell's axial strain at the guard.
+  std::optional<StoppedBy> stopped_by;
+  double stopped_density = 0.0;          // relative density at the guard (with stopped_by)
 };
+inline constexpr std::size_t kMinCurveForGuardStop = 2;
 
 // The compaction system of a packed volume element: the full model the spec enables, the
 // periodic cell, a stress-free bridge on every overlapping pair for aggregates (after the
@@ -111,5 +127,12 @@ CompactResult compact_volume_element(const CompactSpec& spec, const VolumeElemen
 
 // The whole replica: prepare and place the samples cut from `packing`, pack, compact.
 CompactResult compact(const CompactSpec& spec, const Packing& packing, const CompactObserver& observer = {});
+
+// Continues a replica from the bytes a CompactObserver::checkpoint received: the volume
+// element as packed and the packing record are in them (neither is redone). `spec` must be
+// the spec of the run that wrote them (the runner checks a hash of it). Throws
+// dem::CheckpointError for bytes it cannot use.
+CompactResult compact_resume(const CompactSpec& spec, std::span<const std::uint8_t> checkpoint,
+                             const CompactObserver& observer = {});
 
 }  // namespace powdem::scene

@@ -6,8 +6,10 @@
 // height.
 // crush() composes the loading controller (loading.hpp), the curve recorder
 // (curve_recorder.hpp) and the summary of the curve (crush_summary.hpp).
+#include <cstdint>
 #include <functional>
 #include <optional>
+#include <span>
 #include <vector>
 #include "powdem/analysis/behaviour.hpp"
 #include "powdem/analysis/fragments.hpp"
@@ -42,6 +44,12 @@ struct CrushObserver {
   std::function<bool(const CrushProgress&)> progress;
   // Called once at each of spec.snapshot_strains (and at the end if asked) with the state.
   std::function<void(double strain, const dem::System&)> snapshot;
+  // Checkpoints (docs/FORMATS.md, "Checkpoints"): polled after every step of the loading
+  // loop; when it returns true, `checkpoint` gets the scene's whole state as bytes, from
+  // which crush_resume() continues bit for bit, and where the run is. Writing one changes
+  // nothing in the run.
+  std::function<bool()> want_checkpoint;
+  std::function<void(std::vector<std::uint8_t>, const CrushProgress&)> checkpoint;
 };
 
 struct Cancelled : std::runtime_error { using std::runtime_error::runtime_error; };
@@ -80,6 +88,9 @@ struct CrushResult {
   std::size_t bonds = 0;
   int breaks_tensile = 0, breaks_shear = 0;
   Preparation preparation;
+  // Set when a numerical guard fired after the strength was established (docs/CRUSHING.md):
+  // the run ended there with the curve so far. A guard before that throws dem::NumericalError.
+  std::optional<StoppedBy> stopped_by;
 };
 
 // The crushing set-up of a prepared sample: the System with only the physics the spec
@@ -95,6 +106,13 @@ dem::System make_crush_system(const CrushSpec& spec, const Sample& prepared, Cru
 
 // Crushes a prepared sample (positions in metres, as from prepare_agglomerate/aggregate).
 CrushResult crush(const CrushSpec& spec, const Preparation& prepared, const CrushObserver& observer = {});
+
+// Continues a crushing run from the bytes a CrushObserver::checkpoint received (the prepared
+// sample is in them: nothing is cut or prepared again). `spec` must be the spec of the run
+// that wrote them (the runner checks a hash of it); the engine refuses bytes of another
+// sample or physics. Throws dem::CheckpointError for bytes it cannot use.
+CrushResult crush_resume(const CrushSpec& spec, std::span<const std::uint8_t> checkpoint,
+                         const CrushObserver& observer = {});
 
 // The whole replica: cut a sample from `packing` with the spec's seed, prepare it as the
 // spec's bond state, crush it.

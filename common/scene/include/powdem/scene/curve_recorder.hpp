@@ -8,7 +8,9 @@
 #include <algorithm>
 #include <cstddef>
 #include <span>
+#include <string>
 #include <vector>
+#include "powdem/dem/bytes.hpp"
 #include "powdem/dem/system.hpp"
 
 namespace powdem::scene {
@@ -22,6 +24,18 @@ struct CurveState {
   double energy_ratio = 0.0;    // kinetic / elastic energy at the point
   double max_overlap = 0.0;     // largest overlap / smaller radius over the interval
   long long step = 0;
+};
+
+static_assert(sizeof(CurveState) == 48, "CurveState is saved as bytes in checkpoints: no padding");
+
+// A numerical guard that ended a run after its result was established (docs/CRUSHING.md,
+// "Numerical guards after the strength"; docs/COMPACTION.md): the run returns the curve so
+// far with this record instead of failing.
+struct StoppedBy {
+  std::string guard;     // dem::guard_name: "pair_overlap", "platen_overlap", ...
+  std::string message;   // the engine's message
+  long long step = 0;    // the step at which it fired
+  double strain = 0.0;   // the scene's loading strain at that step
 };
 
 // Mean contacts (touching or bonded) per particle.
@@ -78,6 +92,25 @@ class CurveRecorder {
 
   // Largest overlap / smaller radius over the closed intervals.
   double max_overlap() const { return run_overlap_; }
+
+  // Checkpoints: the open interval's sums and counts, bit for bit.
+  void save(dem::ByteWriter& w) const {
+    w.put_vector(sums_);
+    w.put(interval_overlap_);
+    w.put(run_overlap_);
+    w.put(samples_);
+    w.put<std::uint64_t>(breaks_seen_);
+  }
+  void restore(dem::ByteReader& r) {
+    std::vector<double> sums;
+    r.get_vector(sums);
+    if (sums.size() != sums_.size()) r.fail("curve recorder with another number of channels");
+    sums_ = std::move(sums);
+    r.get(interval_overlap_);
+    r.get(run_overlap_);
+    r.get(samples_);
+    breaks_seen_ = std::size_t(r.get<std::uint64_t>());
+  }
 
  private:
   std::vector<double> sums_;

@@ -3,6 +3,7 @@
 // compaction by a punch): the axial strain rate, constant or energy-adaptive, and the strain
 // reached. The scene turns the closing speed into the velocities of its moving walls (the
 // crushing scene splits it equally between its two platens). docs/CRUSHING.md, "The scene".
+#include "powdem/dem/bytes.hpp"
 #include "powdem/dem/system.hpp"
 
 namespace powdem::scene {
@@ -33,6 +34,7 @@ class LoadingController {
  public:
   // H0: the initial height along the loading axis; dt: the time step.
   LoadingController(double base_rate, double adaptive_boost, double energy_ratio_target, double H0, double dt);
+  LoadingController() = default;  // to be restored from a checkpoint
 
   // The speed at which the two ends approach each other during the next step, m/s.
   double closing_speed() const { return base_rate_ * boost_ * H0_; }
@@ -51,8 +53,12 @@ class LoadingController {
   double boost() const { return boost_; }
   double height() const { return H0_; }
 
+  // Checkpoints: every member, bit for bit.
+  void save(dem::ByteWriter& w) const;
+  void restore(dem::ByteReader& r);
+
  private:
-  double base_rate_, max_boost_, target_, H0_, dt_;
+  double base_rate_ = 0.0, max_boost_ = 1.0, target_ = 0.0, H0_ = 1.0, dt_ = 0.0;
   double boost_ = 1.0;
   double approach_ = 0.0, strain_ = 0.0;
 };
@@ -64,6 +70,9 @@ class StrengthWatch {
  public:
   // Each recorded curve point, in order; returns true once the strength is certain.
   bool certain_after(double strain, double stress);
+
+  void save(dem::ByteWriter& w) const { w.put(run_max_); w.put(strain_at_run_max_); }
+  void restore(dem::ByteReader& r) { r.get(run_max_); r.get(strain_at_run_max_); }
 
  private:
   double run_max_ = 0.0, strain_at_run_max_ = 0.0;
