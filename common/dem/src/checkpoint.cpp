@@ -43,7 +43,10 @@ std::uint64_t hash_of(const std::vector<T>& v) {
 std::string bits_text(std::uint8_t b, const char* const names[], int n) {
   std::string s;
   for (int k = 0; k < n; ++k)
-    if (b & (1 << k)) s += (s.empty() ? "" : "+") + std::string(names[k]);
+    if (b & (1 << k)) {
+      if (!s.empty()) s += '+';
+      s += names[k];
+    }
   return s.empty() ? "none" : s;
 }
 

@@ -52,7 +52,7 @@ namespace {
 
 constexpr char kCompactMagic[9] = "PDMCMPCT";
 constexpr std::uint32_t kCompactVersion = 1;
-static_assert(sizeof(CompactPoint) == 104, "CompactPoint is saved as bytes in checkpoints: no padding");
+static_assert(sizeof(CompactPoint) == 96, "CompactPoint is saved as bytes in checkpoints: no padding");
 
 // What the compaction loop carries from step to step besides the System (all of it goes
 // into a checkpoint, with the volume element and the packing record).
@@ -180,12 +180,12 @@ CompactResult run_compaction(const CompactSpec& spec, const VolumeElement& ve, c
     std::copy(G.begin(), G.end(), channels.begin() + 2);
     recorder.add(channels);
   };
-  auto record = [&](double density) {
+  auto record = [&](double rho) {
     if (recorder.samples() == 0) sample_stress();
     const CurveRecorder::Point p = recorder.close(sys, 1.0 - Lz / Lz0);
     CompactPoint pt;
     static_cast<CurveState&>(pt) = p.state;
-    pt.relative_density = density;
+    pt.relative_density = rho;
     pt.stress_axial = p.mean[0];
     pt.stress_lateral = p.mean[1];
     const auto [gmin, gmax] = std::minmax_element(p.mean.begin() + 2, p.mean.end());

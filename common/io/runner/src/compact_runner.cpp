@@ -5,6 +5,7 @@
 #include <cmath>
 #include "powdem/io/curve_csv.hpp"
 #include "powdem/io/scene_spec.hpp"
+#include "powdem/io/test_types.hpp"
 #include "powdem/scene/compact.hpp"
 #include "replica_core.hpp"
 

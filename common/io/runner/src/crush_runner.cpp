@@ -4,6 +4,7 @@
 #include <algorithm>
 #include "powdem/io/curve_csv.hpp"
 #include "powdem/io/scene_spec.hpp"
+#include "powdem/io/test_types.hpp"
 #include "powdem/scene/crush.hpp"
 #include "replica_core.hpp"
 

@@ -69,7 +69,7 @@ struct ReplicaCheckpoints {
 struct ReplicaOptions {
   std::string out_dir;     // if not empty: write result.json, curve.csv and snapshots here
   int threads = 0;         // OpenMP threads (0 = leave as is)
-  ReplicaCheckpoints checkpoints;
+  ReplicaCheckpoints checkpoints{};
 };
 
 // Runs one replica of `spec` (a job spec whose "seed" is the replica's own seed).
