@@ -24,9 +24,7 @@ std::uint64_t spec_hash(const json& spec) {
   const std::string test = spec.at("test").get<std::string>();
   const TestType* type = find_test_type(test);
   if (!type) throw SpecError("/test: this runner has no test type '" + test + "'");
-  json full = type->full_spec(spec);
-  if (full.contains("sample") && full["sample"].is_object()) full["sample"].erase("cache_dir");
-  const std::string text = full.dump();
+  const std::string text = type->full_spec(spec).dump();
   return dem::fnv1a({reinterpret_cast<const std::uint8_t*>(text.data()), text.size()});
 }
 

@@ -77,9 +77,9 @@ struct ReplicaOptions {
 ReplicaOutput run_replica(const nlohmann::json& spec, const ReplicaOptions& options,
                           const ProgressFn& progress = {});
 
-// The hash a checkpoint of `spec` carries: FNV-1a of the spec with every default filled
-// (seed included, sample.cache_dir left out: it says where a machine keeps its packings).
-// SpecError for a bad spec.
+// The hash a checkpoint of `spec` carries: FNV-1a of the spec with every default filled and
+// the numerics preset layered (TestType::full_spec, seed included): two specs that run the
+// same replica have the same hash. SpecError for a bad spec.
 std::uint64_t spec_hash(const nlohmann::json& spec);
 // The header of a checkpoint (CheckpointError if it is not a readable checkpoint).
 CheckpointSummary checkpoint_summary(std::span<const std::uint8_t> bytes);
