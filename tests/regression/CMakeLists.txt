@@ -11,7 +11,8 @@ add_executable(powdem_regression_tests
   test_rumpf.cpp
   test_compact.cpp
   test_compact_runner.cpp
-  test_checkpoint.cpp)
+  test_checkpoint.cpp
+  test_guard_stop.cpp)
 target_link_libraries(powdem_regression_tests PRIVATE powdem_runner GTest::gtest_main powdem_options powdem_warnings)
 set(POWDEM_TEST_CACHE ${CMAKE_BINARY_DIR}/test-cache)
 target_compile_definitions(powdem_regression_tests PRIVATE POWDEM_TEST_CACHE="${POWDEM_TEST_CACHE}")

@@ -4,7 +4,6 @@
 #include <chrono>
 #include <cmath>
 #include "powdem/analysis/rumpf.hpp"
-#include "powdem/analysis/strength.hpp"
 #include "powdem/scene/crush_summary.hpp"
 #include "powdem/scene/curve_recorder.hpp"
 #include "powdem/scene/loading.hpp"
@@ -126,22 +125,6 @@ std::vector<std::uint8_t> save_crush(const Preparation& prep, const CrushLoop& L
   return w.finish();
 }
 
-// A crushing run from the strength's point of view: has the curve so far established it?
-// The drop detector (docs/ANALYSIS.md) has confirmed a clear drop, and the curve went on
-// at least kStrengthMargin of strain past the strength the summary reports.
-constexpr double kStrengthMargin = 0.02;
-bool strength_established(const CrushResult& r) {
-  if (r.curve.size() < 3) return false;
-  std::vector<double> strain, stress, breaks;
-  for (const auto& p : r.curve) {
-    strain.push_back(p.strain);
-    stress.push_back(p.stress);
-    breaks.push_back(p.breaks_tensile + p.breaks_shear);
-  }
-  const auto st = analysis::analyse_strength(strain, stress, breaks);
-  return st.drop_found && r.strength > 0.0 && r.curve.back().strain >= r.strain_at_strength + kStrengthMargin;
-}
-
 // The scene: `resume` holds a checkpoint's reader positioned after the preparation, or is
 // null for a run from the start.
 CrushResult run_crush(const CrushSpec& spec, const Preparation& prepared, const CrushObserver& observer,
@@ -251,10 +234,9 @@ CrushResult run_crush(const CrushSpec& spec, const Preparation& prepared, const 
     // non-finite state, it fails the run as it always did.
     const dem::GuardKind kind = dem::guard_kind(e);
     if (kind == dem::GuardKind::NonFinite) throw;
-    CrushResult trial = out;  // (summarise_crush adds up the breaks: on a copy)
-    trial.fragments = final_fragments(sys, aggregate);
-    summarise_crush(trial, {aggregate, cnum.imbalance_max, L.base_rate, d_mean, rho});
-    if (!strength_established(trial)) throw;
+    // Established: the strength watch of stop_at_strength has been certain at a recorded
+    // point (the stress fell below 3/4 of the maximum so far, 0.02 strain after it).
+    if (!L.watch.certain()) throw;
     const long long step = dem::guard_step(e);
     out.stopped_by = StoppedBy{dem::guard_name(kind), e.what(), step >= 0 ? step : sys.step_count(), load.strain()};
   }

@@ -36,7 +36,9 @@ bool StrengthWatch::certain_after(double strain, double stress) {
     run_max_ = stress;
     strain_at_run_max_ = strain;
   }
-  return run_max_ > 0.0 && stress < 0.75 * run_max_ && strain > strain_at_run_max_ + 0.02;
+  const bool now = run_max_ > 0.0 && stress < 0.75 * run_max_ && strain > strain_at_run_max_ + 0.02;
+  certain_ = certain_ || now;
+  return now;
 }
 
 }  // namespace powdem::scene

@@ -66,7 +66,7 @@ class ByteWriter {
   }
   // A magic of exactly 8 characters, a format version and the byte-order mark.
   void header(const char (&magic)[9], std::uint32_t version) {
-    out_.insert(out_.end(), magic, magic + 8);
+    for (int k = 0; k < 8; ++k) out_.push_back(std::uint8_t(magic[k]));
     put<std::uint32_t>(version);
     put<std::uint32_t>(0x01020304u);
   }

@@ -65,17 +65,29 @@ class LoadingController {
 
 // crush.numerics.stop_at_strength: the strength is certain once the stress has fallen below
 // 3/4 of the maximum so far, at least 0.02 strain after it. A small first drop (plastic
-// aggregates) does not stop the run.
+// aggregates) does not stop the run. The same rule says when a guard may end a run with
+// its result (docs/CRUSHING.md, "Numerical guards after the strength").
 class StrengthWatch {
  public:
-  // Each recorded curve point, in order; returns true once the strength is certain.
+  // Each recorded curve point, in order; returns true while the strength is certain at it.
   bool certain_after(double strain, double stress);
+  // Whether it has been certain at some recorded point.
+  bool certain() const { return certain_; }
 
-  void save(dem::ByteWriter& w) const { w.put(run_max_); w.put(strain_at_run_max_); }
-  void restore(dem::ByteReader& r) { r.get(run_max_); r.get(strain_at_run_max_); }
+  void save(dem::ByteWriter& w) const {
+    w.put(run_max_);
+    w.put(strain_at_run_max_);
+    w.put<std::uint8_t>(certain_);
+  }
+  void restore(dem::ByteReader& r) {
+    r.get(run_max_);
+    r.get(strain_at_run_max_);
+    certain_ = r.get<std::uint8_t>() != 0;
+  }
 
  private:
   double run_max_ = 0.0, strain_at_run_max_ = 0.0;
+  bool certain_ = false;
 };
 
 }  // namespace powdem::scene
