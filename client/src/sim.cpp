@@ -3,6 +3,7 @@
 // it continues from it (docs/FORMATS.md, "Checkpoints").
 #include "sim.hpp"
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <unistd.h>
@@ -47,10 +48,12 @@ int cmd_sim(const SimOptions& o) {
     if (o.checkpoint_every > 0.0) {
       options.checkpoints.every_seconds = o.checkpoint_every;
       options.checkpoints.write = [&, tty](std::vector<std::uint8_t> bytes, const io::CheckpointSummary& s) {
+        const auto t0 = std::chrono::steady_clock::now();
         io::write_checkpoint_file(ck_file, bytes);
+        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         // One line per checkpoint, on a terminal or in a log.
-        std::fprintf(stderr, "%scheckpoint: step %lld, strain %.4f, %zu bytes -> %s\n", tty ? "\n" : "", s.step,
-                     s.strain, s.bytes, ck_file.c_str());
+        std::fprintf(stderr, "%scheckpoint: step %lld, strain %.4f, %zu bytes written in %.1f ms -> %s\n",
+                     tty ? "\n" : "", s.step, s.strain, s.bytes, ms, ck_file.c_str());
         std::fflush(stderr);
       };
     }

@@ -12,10 +12,13 @@ add_executable(powdem_regression_tests
   test_compact.cpp
   test_compact_runner.cpp
   test_checkpoint.cpp
-  test_guard_stop.cpp)
+  test_guard_stop.cpp
+  test_checkpoint_process.cpp)
 target_link_libraries(powdem_regression_tests PRIVATE powdem_runner GTest::gtest_main powdem_options powdem_warnings)
 set(POWDEM_TEST_CACHE ${CMAKE_BINARY_DIR}/test-cache)
-target_compile_definitions(powdem_regression_tests PRIVATE POWDEM_TEST_CACHE="${POWDEM_TEST_CACHE}")
+target_compile_definitions(powdem_regression_tests PRIVATE POWDEM_TEST_CACHE="${POWDEM_TEST_CACHE}"
+                                                   POWDEM_BINARY="$<TARGET_FILE:powdem>")
+add_dependencies(powdem_regression_tests powdem)  # CheckpointProcess.* runs `powdem sim`
 # Each test runs in its own process (gtest_discover_tests): one thread each, so that
 # ctest -j2 uses two cores and timings stay comparable; the cache is shared.
 gtest_discover_tests(powdem_regression_tests

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 #include <sstream>
 #include "powdem/io/curve_csv.hpp"
@@ -61,11 +62,17 @@ io::ReplicaOutput run_taking(const json& spec, std::vector<long long> at, std::v
   io::ReplicaOptions o;
   o.threads = threads;
   long long polls = 0;
+  auto asked = std::chrono::steady_clock::now();
   o.checkpoints.due = [&] {
     ++polls;
+    asked = std::chrono::steady_clock::now();
     return std::find(at.begin(), at.end(), polls) != at.end();
   };
   o.checkpoints.write = [&](std::vector<std::uint8_t> b, const io::CheckpointSummary& s) {
+    // From the poll that said yes to the bytes in hand: the cost of taking one.
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - asked).count();
+    std::printf("[measured] checkpoint of %s at step %lld: %zu bytes, taken in %.2f ms\n", s.test.c_str(), s.step,
+                b.size(), ms);
     taken.push_back({std::move(b), s});
   };
   return io::run_replica(spec, o);
