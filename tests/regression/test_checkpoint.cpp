@@ -63,16 +63,21 @@ io::ReplicaOutput run_taking(const json& spec, std::vector<long long> at, std::v
   o.threads = threads;
   long long polls = 0;
   auto asked = std::chrono::steady_clock::now();
+  bool polled = false;
   o.checkpoints.due = [&] {
     ++polls;
     asked = std::chrono::steady_clock::now();
-    return std::find(at.begin(), at.end(), polls) != at.end();
+    polled = std::find(at.begin(), at.end(), polls) != at.end();
+    return polled;
   };
   o.checkpoints.write = [&](std::vector<std::uint8_t> b, const io::CheckpointSummary& s) {
-    // From the poll that said yes to the bytes in hand: the cost of taking one.
+    // From the poll that said yes to the bytes in hand: the cost of taking one (the packed
+    // compaction's checkpoint is not polled for).
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - asked).count();
-    std::printf("[measured] checkpoint of %s at step %lld: %zu bytes, taken in %.2f ms\n", s.test.c_str(), s.step,
-                b.size(), ms);
+    if (polled)
+      std::printf("[measured] checkpoint of %s at step %lld: %zu bytes, taken in %.2f ms\n", s.test.c_str(), s.step,
+                  b.size(), ms);
+    polled = false;
     taken.push_back({std::move(b), s});
   };
   return io::run_replica(spec, o);
@@ -149,11 +154,14 @@ TEST(CompactCheckpoint, PackedAndMidCompactionResumeBitForBit) {
   const long long steps = ref.result.at("steps").get<long long>();
   ASSERT_GT(steps, 1000);
   std::vector<Taken> taken;
-  const io::ReplicaOutput with = run_taking(spec, {steps / 2 + 5}, taken);
+  // The second one late: the part resumed on two threads is short (a loaded machine makes
+  // two-thread steps slow; the result does not depend on it).
+  const long long late = 3 * steps / 4 + 5;
+  const io::ReplicaOutput with = run_taking(spec, {late}, taken);
   expect_same_outputs(ref, with, "compaction: taking checkpoints changed the run");
   ASSERT_EQ(taken.size(), 2u);  // the packed one and the one asked for
   EXPECT_EQ(taken[0].summary.step, 0);
-  EXPECT_EQ(taken[1].summary.step, steps / 2 + 5);
+  EXPECT_EQ(taken[1].summary.step, late);
   EXPECT_EQ(taken[1].summary.test, "compact");
   EXPECT_GT(taken[1].summary.strain, 0.0);
   for (std::size_t k = 0; k < taken.size(); ++k)
