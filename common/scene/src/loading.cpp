@@ -24,12 +24,21 @@ void LoadingController::adapt(const dem::Energies& e) {
   else if (ratio > target_) boost_ = std::max(1.0, boost_ / 1.5);
 }
 
+void LoadingController::save(dem::ByteWriter& w) const {
+  for (double v : {base_rate_, max_boost_, target_, H0_, dt_, boost_, approach_, strain_}) w.put(v);
+}
+void LoadingController::restore(dem::ByteReader& r) {
+  for (double* v : {&base_rate_, &max_boost_, &target_, &H0_, &dt_, &boost_, &approach_, &strain_}) r.get(*v);
+}
+
 bool StrengthWatch::certain_after(double strain, double stress) {
   if (stress > run_max_) {
     run_max_ = stress;
     strain_at_run_max_ = strain;
   }
-  return run_max_ > 0.0 && stress < 0.75 * run_max_ && strain > strain_at_run_max_ + 0.02;
+  const bool now = run_max_ > 0.0 && stress < 0.75 * run_max_ && strain > strain_at_run_max_ + 0.02;
+  certain_ = certain_ || now;
+  return now;
 }
 
 }  // namespace powdem::scene

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include "powdem/io/curve_csv.hpp"
 #include "powdem/io/scene_spec.hpp"
+#include "powdem/io/test_types.hpp"
 #include "powdem/scene/crush.hpp"
 #include "replica_core.hpp"
 
@@ -79,41 +80,58 @@ std::string curve_csv(const scene::CrushResult& r) {
 
 nlohmann::json crush_default_spec() { return crush_spec_to_json(scene::CrushSpec{}); }
 
-ReplicaOutput run_crush(const json& spec_json, const ReplicaOptions& options, const ProgressFn& progress) {
+ReplicaOutput run_crush(const json& spec_json, const ReplicaOptions& options, const ProgressFn& progress,
+                        const SceneCheckpoints& checkpoints) {
   const scene::CrushSpec spec = parse_crush_spec(spec_json);  // throws SpecError naming the field
   scene::CrushObserver obs;
   if (progress)
     obs.progress = [&](const scene::CrushProgress& p) { return progress({p.strain, p.strain_max, p.steps}); };
   // The sections through the loading axis (plane x = centroid, coloured by coordination) at
-  // the start and at the end go into the result (crush.sections), whether or not files are
-  // written: the run itself also visits strain 0 (observers only read the state). Files
-  // (VTK, section PNG) only for the strains the spec asks for and the end.
+  // the end (here) and at the start (below, from the prepared sample) go into the result
+  // (crush.sections) whether or not files are written; files (VTK, section PNG) for the
+  // strains the spec asks for and the end. Observers only read the state.
   const auto& snaps = spec.crush.snapshot_strains;
-  scene::CrushSpec run_spec = spec;
-  run_spec.crush.snapshot_strains.insert(run_spec.crush.snapshot_strains.begin(), 0.0);
-  json sections = json::array();
-  bool first = true;
+  json final_section;
   obs.snapshot = [&](double strain, const dem::System& sys) {
-    const bool initial = first;
-    first = false;
-    const bool asked = std::find(snaps.begin(), snaps.end(), strain) != snaps.end();
-    const bool final = !initial && (strain >= spec.crush.strain_max || !asked);
-    if (initial || final) sections.push_back(detail::section_of(sys, initial ? "initial" : "final", strain));
-    if (!options.out_dir.empty() && (asked || final))
+    const bool final = strain >= spec.crush.strain_max || std::find(snaps.begin(), snaps.end(), strain) == snaps.end();
+    if (final) final_section = detail::section_of(sys, "final", strain);
+    if (!options.out_dir.empty())
       detail::write_snapshot(options.out_dir, final ? "final" : detail::strain_tag(strain), sys);
   };
+  if (checkpoints.due) {
+    obs.want_checkpoint = checkpoints.due;
+    obs.checkpoint = [&](std::vector<std::uint8_t> bytes, const scene::CrushProgress& p) {
+      checkpoints.write(std::move(bytes), p.steps, p.strain, p.strain_max);
+    };
+  }
   scene::CrushResult r;
   detail::SampleSource src;
   detail::guarded([&] {
     src = detail::sample_source(spec);
-    r = src.sample ? scene::crush_particles(run_spec, *src.sample, obs, /*prepare=*/false)  // as exported: already prepared
-                   : scene::crush_replica(run_spec, *src.packing, obs);
+    if (!checkpoints.resume.empty()) r = scene::crush_resume(spec, checkpoints.resume, obs);  // holds the prepared sample
+    else
+      r = src.sample ? scene::crush_particles(spec, *src.sample, obs, /*prepare=*/false)  // as exported: already prepared
+                     : scene::crush_replica(spec, *src.packing, obs);
   });
   ReplicaOutput out;
   out.result = detail::result_core("crush", spec, core_of(spec, r), src.packing ? &*src.packing : nullptr,
                                    crush_spec_to_json(spec));
   out.result["crush"] = crush_block(r);
-  out.result["crush"]["sections"] = std::move(sections);
+  if (r.stopped_by) out.result["stopped_by"] = detail::stopped_by_json(*r.stopped_by);
+  {
+    // The start: the crushing System of the prepared sample (as the run builds it, bridges
+    // included), its contacts evaluated at rest. Built again here rather than observed at
+    // the first step, so that a resumed run (which never sees strain 0) stores the same.
+    json sections = json::array();
+    if (!r.preparation.sample.x.empty()) {
+      scene::CrushSetup setup;
+      dem::System sys0 = scene::make_crush_system(spec, r.preparation.sample, setup);
+      sys0.evaluate();
+      sections.push_back(detail::section_of(sys0, "initial", 0.0));
+    }
+    if (!final_section.is_null()) sections.push_back(std::move(final_section));
+    out.result["crush"]["sections"] = std::move(sections);
+  }
   out.curve_csv = curve_csv(r);
   detail::write_outputs(options, out, src.packing ? &r.preparation.sample : nullptr);
   return out;

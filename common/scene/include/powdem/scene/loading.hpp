@@ -3,6 +3,7 @@
 // compaction by a punch): the axial strain rate, constant or energy-adaptive, and the strain
 // reached. The scene turns the closing speed into the velocities of its moving walls (the
 // crushing scene splits it equally between its two platens). docs/CRUSHING.md, "The scene".
+#include "powdem/dem/bytes.hpp"
 #include "powdem/dem/system.hpp"
 
 namespace powdem::scene {
@@ -33,6 +34,7 @@ class LoadingController {
  public:
   // H0: the initial height along the loading axis; dt: the time step.
   LoadingController(double base_rate, double adaptive_boost, double energy_ratio_target, double H0, double dt);
+  LoadingController() = default;  // to be restored from a checkpoint
 
   // The speed at which the two ends approach each other during the next step, m/s.
   double closing_speed() const { return base_rate_ * boost_ * H0_; }
@@ -51,22 +53,41 @@ class LoadingController {
   double boost() const { return boost_; }
   double height() const { return H0_; }
 
+  // Checkpoints: every member, bit for bit.
+  void save(dem::ByteWriter& w) const;
+  void restore(dem::ByteReader& r);
+
  private:
-  double base_rate_, max_boost_, target_, H0_, dt_;
+  double base_rate_ = 0.0, max_boost_ = 1.0, target_ = 0.0, H0_ = 1.0, dt_ = 0.0;
   double boost_ = 1.0;
   double approach_ = 0.0, strain_ = 0.0;
 };
 
 // crush.numerics.stop_at_strength: the strength is certain once the stress has fallen below
 // 3/4 of the maximum so far, at least 0.02 strain after it. A small first drop (plastic
-// aggregates) does not stop the run.
+// aggregates) does not stop the run. The same rule says when a guard may end a run with
+// its result (docs/CRUSHING.md, "Numerical guards after the strength").
 class StrengthWatch {
  public:
-  // Each recorded curve point, in order; returns true once the strength is certain.
+  // Each recorded curve point, in order; returns true while the strength is certain at it.
   bool certain_after(double strain, double stress);
+  // Whether it has been certain at some recorded point.
+  bool certain() const { return certain_; }
+
+  void save(dem::ByteWriter& w) const {
+    w.put(run_max_);
+    w.put(strain_at_run_max_);
+    w.put<std::uint8_t>(certain_);
+  }
+  void restore(dem::ByteReader& r) {
+    r.get(run_max_);
+    r.get(strain_at_run_max_);
+    certain_ = r.get<std::uint8_t>() != 0;
+  }
 
  private:
   double run_max_ = 0.0, strain_at_run_max_ = 0.0;
+  bool certain_ = false;
 };
 
 }  // namespace powdem::scene
