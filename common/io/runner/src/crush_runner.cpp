@@ -124,10 +124,15 @@ ReplicaOutput run_crush(const json& spec_json, const ReplicaOptions& options, co
     // the first step, so that a resumed run (which never sees strain 0) stores the same.
     json sections = json::array();
     if (!r.preparation.sample.x.empty()) {
-      scene::CrushSetup setup;
-      dem::System sys0 = scene::make_crush_system(spec, r.preparation.sample, setup);
-      sys0.evaluate();
-      sections.push_back(detail::section_of(sys0, "initial", 0.0));
+      try {
+        scene::CrushSetup setup;
+        dem::System sys0 = scene::make_crush_system(spec, r.preparation.sample, setup);
+        sys0.evaluate();
+        sections.push_back(detail::section_of(sys0, "initial", 0.0));
+      } catch (const std::exception&) {
+        // The run went through this very state: a picture is not worth failing a result
+        // for; the result then has the final section only.
+      }
     }
     if (!final_section.is_null()) sections.push_back(std::move(final_section));
     out.result["crush"]["sections"] = std::move(sections);
