@@ -15,6 +15,9 @@ the strengths stored in the database.
 
     bench/ensemble_pairs.py POWDEM DB STUDY BASELINE_KEY BASELINE_VALUE
     e.g. bench/ensemble_pairs.py build/release/client/powdem ens.db numerics-damping-agglomerate numerics.damping 0.05
+    bench/ensemble_pairs.py --pair DB_A JOB_A DB_B JOB_B
+        one paired ratio, job A against job B, the two jobs in the same or different
+        databases (points of different studies on the same samples: same job seed)
 """
 import json
 import math
@@ -54,7 +57,23 @@ def fmt_ci(v, ci, scale=1.0, f="{:.3g}"):
     return s
 
 
+def paired(mine, theirs):
+    common = sorted(set(mine) & set(theirs))
+    logs = [math.log(mine[i] / theirs[i]) for i in common]
+    if len(logs) < 3:
+        return "-", len(logs), "-"
+    lo, hi = bootstrap_ci(logs)
+    return (f"{math.exp(sum(logs) / len(logs)):.3f} [{math.exp(lo):.3f}, {math.exp(hi):.3f}]", len(logs),
+            f"{sum(abs(x) > math.log(1.05) for x in logs)}/{len(logs)}")
+
+
 def main():
+    if len(sys.argv) == 6 and sys.argv[1] == "--pair":
+        a, b = (sqlite3.connect(f"file:{f}?mode=ro", uri=True) for f in (sys.argv[2], sys.argv[4]))
+        ratio, pairs, moved = paired(used_strengths(a, int(sys.argv[3]))[0], used_strengths(b, int(sys.argv[5]))[0])
+        print(f"{sys.argv[2]} job {sys.argv[3]} / {sys.argv[4]} job {sys.argv[5]}: paired ratio {ratio}, "
+              f"{pairs} pairs, {moved} moved > 5 %")
+        return
     if len(sys.argv) != 6:
         sys.exit(__doc__)
     powdem, db_file, study, key, base_value = sys.argv[1:]
@@ -90,15 +109,7 @@ def main():
         mine, steps, wall = used_strengths(db, p["job"])
         ratio, pairs, moved = "-", 0, "-"
         if b is not None and b["job"] != p["job"]:
-            theirs, _, _ = used_strengths(db, b["job"])
-            common = sorted(set(mine) & set(theirs))
-            logs = [math.log(mine[i] / theirs[i]) for i in common]
-            pairs = len(logs)
-            if pairs >= 3:
-                m = sum(logs) / pairs
-                lo, hi = bootstrap_ci(logs)
-                ratio = f"{math.exp(m):.3f} [{math.exp(lo):.3f}, {math.exp(hi):.3f}]"
-                moved = f"{sum(abs(x) > math.log(1.05) for x in logs)}/{pairs}"
+            ratio, pairs, moved = paired(mine, used_strengths(db, b["job"])[0])
         elif b is not None:
             ratio = "baseline"
         cells = [json.dumps(p[k]) if not isinstance(p[k], str) else p[k] for k in others]

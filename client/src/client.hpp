@@ -82,6 +82,8 @@ nlohmann::json read_spec_file(const std::string& file, const std::function<void(
 nlohmann::json wait_for(Connection& c, long long job, bool draw, double timeout_s);
 // One progress line: a bar redrawn in place on a terminal, a plain line otherwise.
 void draw_progress(const nlohmann::json& status, bool tty);
+// A job status in an end state (done, failed, cancelled): nothing more will change.
+bool job_ended(const nlohmann::json& status);
 int exit_for_state(const nlohmann::json& status);
 std::string weibull_text(const nlohmann::json& w);
 

@@ -56,9 +56,10 @@ void draw_progress(const json& s, bool tty) {
   std::fflush(stderr);
 }
 
-namespace {
-bool terminal(const std::string& state) { return state == "done" || state == "failed" || state == "cancelled"; }
-}  // namespace
+bool job_ended(const json& s) {
+  const std::string state = s["state"];
+  return state == "done" || state == "failed" || state == "cancelled";
+}
 
 int exit_for_state(const json& s) {
   const std::string state = s["state"];
@@ -83,7 +84,7 @@ json wait_for(Connection& c, long long job, bool draw, double timeout_s) {
                              "/" + std::to_string(s["failed"].get<long long>());
     if (draw && (tty || line != last_line)) draw_progress(s, tty);
     last_line = line;
-    if (terminal(s["state"])) {
+    if (job_ended(s)) {
       if (draw && tty) std::fprintf(stderr, "\n");
       return s;
     }

@@ -252,7 +252,7 @@ int cmd_run(const RunOptions& options) {
     }
     pool.check_children();
     status = c.request("status", {{"job", job}});
-    const bool finished = status["state"] != "queued" && status["state"] != "running";
+    const bool finished = job_ended(status);
     const std::string line = status["state"].get<std::string>() + std::to_string(status["done"].get<long long>()) +
                              "/" + std::to_string(status["failed"].get<long long>());
     if (tty || line != last_line || finished) draw_progress(status, tty);

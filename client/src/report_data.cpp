@@ -44,16 +44,6 @@ std::string results_table(const json& reply) {
     }
     rows.push_back(std::move(row));
   }
-  std::vector<std::size_t> width(names.size());
-  for (std::size_t k = 0; k < names.size(); ++k) {
-    width[k] = names[k].size() + (pascal_column(names[k]) ? 4 : 0);  // header NAME_MPa
-    for (const auto& row : rows) width[k] = std::max(width[k], row[k].size());
-  }
-  std::string out;
-  auto line = [&](const std::vector<std::string>& cells, const std::string& last) {
-    for (std::size_t k = 0; k < cells.size(); ++k) out += cells[k] + std::string(width[k] + 1 - cells[k].size(), ' ');
-    out += last + "\n";
-  };
   std::vector<std::string> header;
   for (const auto& n : names) {
     std::string h = n;
@@ -61,6 +51,16 @@ std::string results_table(const json& reply) {
     if (pascal_column(n)) h += "_MPa";
     header.push_back(h);
   }
+  std::vector<std::size_t> width(names.size());
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    width[k] = header[k].size();
+    for (const auto& row : rows) width[k] = std::max(width[k], row[k].size());
+  }
+  std::string out;
+  auto line = [&](const std::vector<std::string>& cells, const std::string& last) {
+    for (std::size_t k = 0; k < cells.size(); ++k) out += cells[k] + std::string(width[k] + 1 - cells[k].size(), ' ');
+    out += last + "\n";
+  };
   line(header, "ERROR");
   std::size_t i = 0;
   for (const auto& x : reply["replicas"]) line(rows[i++], x["error"].is_string() ? x["error"].get<std::string>() : "");

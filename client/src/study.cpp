@@ -299,7 +299,6 @@ int cmd_study_run(const std::string& file, const std::string& db_file, int worke
   std::vector<bool> ended(jobs.size(), false);
   std::size_t n_ended = 0;
   int worst = kOk;
-  auto terminal = [](const json& st) { return st["state"] != "queued" && st["state"] != "running"; };
   while (n_ended < jobs.size()) {
     if (pool.interrupted()) {
       for (std::size_t k = 0; k < jobs.size(); ++k)
@@ -312,7 +311,7 @@ int cmd_study_run(const std::string& file, const std::string& db_file, int worke
     for (std::size_t k = 0; k < jobs.size(); ++k) {
       if (ended[k]) continue;
       const json st = c.request("status", {{"job", jobs[k]}});
-      if (!terminal(st)) continue;
+      if (!job_ended(st)) continue;
       ended[k] = true;
       ++n_ended;
       const fs::path point_dir = dir / ("point-" + std::to_string(k + 1));
