@@ -6,7 +6,7 @@
 add_library(powdem_client STATIC src/connection.cpp src/commands.cpp src/pool.cpp src/keygen.cpp
   src/db_read.cpp src/report_data.cpp src/report.cpp src/report_common.cpp src/report_weibull.cpp
   src/report_curves.cpp src/report_sections.cpp src/report_scaling.cpp src/report_compact.cpp src/report_html.cpp src/report_cli.cpp
-  src/study.cpp)
+  src/study.cpp src/headline.cpp)
 target_include_directories(powdem_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(powdem_client PUBLIC powdem_io powdem_proto powdem_options PRIVATE Threads::Threads powdem_warnings)
 

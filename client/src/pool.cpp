@@ -17,6 +17,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 #include "client.hpp"
+#include "headline.hpp"
 #include "pool.hpp"
 #include "report_data.hpp"
 #include "powdem/io/spec.hpp"
@@ -214,24 +215,10 @@ std::string write_job_outputs(Connection& c, long long job, const json& status, 
   }
   // A test without a scalar strength (compact): the mean of each numeric headline column
   // over the finished replicas, stresses in MPa.
-  std::string means;
-  long long n = 0;
-  for (const auto& r : results) n += r["state"] == "done";
-  for (const auto& col : columns) {
-    double sum = 0;
-    long long k = 0;
-    for (const auto& r : results)
-      if (r["state"] == "done" && r.value(col, json()).is_number()) sum += r[col].get<double>(), ++k;
-    if (k == 0) continue;
-    char b[96];
-    const bool pa = pascal_column(col);
-    std::snprintf(b, sizeof b, "%s%s %.4g%s", means.empty() ? "" : ", ", col.c_str(), (pa ? 1e-6 : 1.0) * sum / double(k),
-                  pa ? " MPa" : "");
-    means += b;
-  }
+  const HeadlineMeans h = headline_means(reply);
   text += "job " + std::to_string(job) + ": " + reply.value("test", std::string("this test")) +
-          " has no scalar strength (no Weibull fit); means over " + std::to_string(n) + " finished replicas: " +
-          (means.empty() ? "-" : means) + "\n";
+          " has no scalar strength (no Weibull fit); means over " + std::to_string(h.done) + " finished replicas: " +
+          headline_text(h.means, h.columns) + "\n";
   return text;
 }
 

@@ -75,6 +75,10 @@ JobData load_job(DbReader& db, long long job) {
   const json& spec = d.info["spec"];
   d.mu = spec.is_object() && spec.contains("material") ? spec["material"].value("mu", 0.5) : 0.5;
   d.excluded = {{"failed", 0}, {"not_quasi_static", 0}, {"cancelled", 0}, {"unfinished", 0}};
+  // A test without a strength column (compact): a finished replica without a strength is not
+  // a failure of it.
+  bool has_strength = false;
+  for (const auto& c : db.results(job).value("columns", json::array())) has_strength |= c == "strength";
   std::vector<std::pair<double, long long>> used;
   double sum_D = 0, sum_Z = 0, sum_rumpf = 0;
   int n_rumpf = 0;
@@ -85,7 +89,7 @@ JobData load_job(DbReader& db, long long job) {
     else if (state == "cancelled") ++d.excluded["cancelled"];
     else if (state != "done") ++d.excluded["unfinished"];
     else if (r["quasi_static"] == false) ++d.excluded["not_quasi_static"];
-    else if (!r["strength"].is_number()) ++d.excluded["failed"];
+    else if (!r["strength"].is_number()) d.excluded["failed"] += has_strength ? 1 : 0;
     else {
       used.emplace_back(r["strength"].get<double>(), r["index"].get<long long>());
       sum_D += as_double(r["D"]);

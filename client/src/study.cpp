@@ -1,4 +1,5 @@
 #include "study.hpp"
+#include "headline.hpp"
 
 #include <algorithm>
 #include <cstdlib>
@@ -184,7 +185,16 @@ struct PointData {
   json excluded;        // by reason
   json weibull;         // io::weibull_json of the job, or null (fewer than 2 used)
   double rumpf = std::nan("");  // mean Rumpf estimate of the used replicas, NaN if none
+  json means;           // a test without a scalar strength (compact): headline_means, or null
 };
+
+// The headline means of a point whose test has no strength column (its `results` reply).
+json point_means(const json& results_reply) {
+  for (const auto& c : results_reply.value("columns", json::array()))
+    if (c == "strength") return nullptr;
+  const HeadlineMeans h = headline_means(results_reply);
+  return json{{"done", h.done}, {"test", results_reply.value("test", json())}, {"values", h.means}, {"columns", h.columns}};
+}
 
 // {"study", "name", "points", "size_scaling"} from the points' data: the table of
 // docs/REPORTS.md, the fit of sigma_0 = C (2R)^-n per group (docs/STATISTICS.md).
@@ -203,7 +213,9 @@ json status_json(const json& id, const json& name, const std::vector<PointData>&
     out["m"] = w.is_object() ? w["mle"]["m"] : json(nullptr);
     out["m_ci"] = w.is_object() ? w["mle"]["m_ci"] : json(nullptr);
     out["excluded"] = d.excluded;
+    if (!d.means.is_null()) out["means"] = d.means;
     points.push_back(out);
+    if (!d.means.is_null()) continue;  // no strength, no size scaling of it
     json group = {{"bond_state", d.bond_state}};
     for (const auto& [k, v] : d.values.items())
       if (k != "diameter") group[k] = v;
@@ -252,7 +264,8 @@ json study_status(const std::string& db_file, const json& record) {
   for (const auto& p : record["points"]) {
     const JobData d = load_job(db, p["job"].get<long long>());
     data.push_back({p["job"], p["values"], d.info["state"], d.info["bond_state"], d.info["diameter"].get<double>(),
-                    static_cast<long long>(d.strengths.size()), d.excluded, d.weibull, d.mean_rumpf});
+                    static_cast<long long>(d.strengths.size()), d.excluded, d.weibull, d.mean_rumpf,
+                    point_means(db.results(p["job"].get<long long>()))});
   }
   return status_json(record["study"], record["name"], data);
 }
@@ -264,7 +277,8 @@ json study_status_remote(Connection& c, long long id) {
     const json& st = p["status"];
     data.push_back({p["job"], p["values"], st["state"], st["bond_state"], st["diameter"].get<double>(),
                     p["n"].get<long long>(), p["excluded"], p["weibull"],
-                    p["rumpf"].is_number() ? p["rumpf"].get<double>() : std::nan("")});
+                    p["rumpf"].is_number() ? p["rumpf"].get<double>() : std::nan(""),
+                    point_means(c.request("results", {{"job", p["job"]}}))});
     if (data.back().weibull.is_object()) data.back().weibull.erase("job");
   }
   return status_json(r["study"], r["name"], data);
@@ -352,8 +366,18 @@ int print_study_status(const json& s, bool json_out) {
   for (const auto& p : s["points"]) {
     std::string values;
     for (const auto& [k, v] : p.items())
-      if (k != "job" && k != "state" && k != "n" && k != "sigma0" && k != "sigma0_ci" && k != "m" && k != "m_ci" && k != "excluded")
+      if (k != "job" && k != "state" && k != "n" && k != "sigma0" && k != "sigma0_ci" && k != "m" && k != "m_ci" &&
+          k != "excluded" && k != "means")
         values += (values.empty() ? "" : ", ") + k + " = " + (v.is_string() ? v.get<std::string>() : v.dump());
+    if (p.contains("means")) {  // no scalar strength: the means of the headline columns
+      const json& m = p["means"];
+      const long long slow = p["excluded"].is_object() ? p["excluded"].value("not_quasi_static", 0LL) : 0LL;
+      std::printf("  job %-4lld %-9s %s, %lld done%s: %s  (%s)\n", p["job"].get<long long>(),
+                  p["state"].get<std::string>().c_str(), m["test"].is_string() ? m["test"].get<std::string>().c_str() : "-",
+                  m["done"].get<long long>(), slow > 0 ? (" (" + std::to_string(slow) + " not quasi-static)").c_str() : "",
+                  headline_text(m["values"], m["columns"]).c_str(), values.c_str());
+      continue;
+    }
     std::printf("  job %-4lld %-9s n = %-4lld sigma0 = %s MPa [%s, %s], m = %s  (%s)\n", p["job"].get<long long>(),
                 p["state"].get<std::string>().c_str(), p["n"].get<long long>(), mpa(p["sigma0"]).c_str(),
                 p["sigma0_ci"].is_array() ? mpa(p["sigma0_ci"][0]).c_str() : "-",

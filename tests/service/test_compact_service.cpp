@@ -142,5 +142,48 @@ TEST(CompactService, JobRunsStoresItsCurvesAndRefusesWeibull) {
             2);
 }
 
+// `powdem study status` of a compact study: no Weibull line and no size scaling, but the
+// means of the compact headline columns over the finished replicas, equal to the mean of what
+// `results` gives (the coordinator's answer and the database read alike); a finished replica
+// without a strength is not counted as failed.
+TEST(CompactService, StudyStatusShowsTheHeadlineMeansOfACompactStudy) {
+  Pool pool;
+  pool.add_worker("w");
+  json study = {{"name", "compact-tiny"}, {"base", compact_spec(2)}, {"sweep", {{"diameter", {1e-7}}}}};
+  study["base"].erase("name");
+  const Output sub = pool.client({"--json", "study", "submit", pool.dir.write("study.json", study.dump())});
+  ASSERT_EQ(sub.code, 0) << sub.err;
+  const long long job = json::parse(sub.out)["jobs"][0].get<long long>();
+  const Output w = pool.client({"wait", std::to_string(job), "--timeout", "240"});
+  ASSERT_EQ(w.code, 0) << w.err << pool.logs();
+  const json rows = json::parse(pool.client({"results", std::to_string(job), "--json"}).out);
+  ASSERT_EQ(rows.size(), 2u);
+  const double mean_axial = 0.5 * (rows[0]["stress_axial"].get<double>() + rows[1]["stress_axial"].get<double>());
+  const double mean_D = 0.5 * (rows[0]["D"].get<double>() + rows[1]["D"].get<double>());
+  for (const bool offline : {false, true}) {
+    SCOPED_TRACE(offline ? "--db" : "coordinator");
+    const Output o = offline ? run({POWDEM_PATH, "--json", "study", "status", "1", "--db", pool.co.db})
+                             : pool.client({"--json", "study", "status", "1"});
+    ASSERT_EQ(o.code, 0) << o.err;
+    const json s = json::parse(o.out);
+    ASSERT_EQ(s["points"].size(), 1u);
+    const json& p = s["points"][0];
+    ASSERT_TRUE(p.contains("means")) << p.dump();
+    EXPECT_EQ(p["means"]["test"], "compact");
+    EXPECT_EQ(p["means"]["done"], 2);
+    EXPECT_DOUBLE_EQ(p["means"]["values"]["stress_axial"].get<double>(), mean_axial);
+    EXPECT_DOUBLE_EQ(p["means"]["values"]["D"].get<double>(), mean_D);
+    EXPECT_TRUE(p["sigma0"].is_null());
+    EXPECT_TRUE(s["size_scaling"].empty()) << s["size_scaling"].dump();
+    if (offline) EXPECT_EQ(p["excluded"]["failed"], 0) << p.dump();
+  }
+  const Output text = run({POWDEM_PATH, "study", "status", "1", "--db", pool.co.db});
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_NE(text.out.find("compact, 2 done: D "), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("stress_axial "), std::string::npos) << text.out;
+  EXPECT_EQ(text.out.find("sigma0"), std::string::npos) << text.out;
+  EXPECT_EQ(text.out.find("size scaling"), std::string::npos) << text.out;
+}
+
 }  // namespace
 }  // namespace powdem::test
