@@ -25,9 +25,11 @@ for w in $what; do
     pack)  # packing stage only
       for s in 3 4; do run "pack-8x100-seed$s" --samples 8 --particles 100 --packing-particles 4000 --pack-only --seed "$s"; done
       run pack-40x500 --samples 40 --particles 500 --pack-only ;;
-    cost)  # cost per compaction step against the particle count (packing stage sped up: its quality does not matter here)
-      for n in 10 40 100; do run "cost-$n" --samples "$n" --particles 500 --cost-steps 300 --pack-rate 1e-3 --pack-overlap 0.02; done ;;
-    runs)  # 10 samples of 500, agglomerates 100 nm and 10 nm, default numerics
+    cost)  # cost per compaction step against the particle count, 3000 steps (rebuilds included; packing stage sped up:
+           # its quality does not matter here)
+      for n in 10 40 100; do run "cost-$n" --samples "$n" --particles 500 --cost-steps 3000 --pack-rate 1e-3 --pack-overlap 0.02; done ;;
+    runs)  # 10 samples of 500, agglomerates 100 nm and 10 nm, default numerics (the size comparison of
+           # docs/COMPACTION.md is the study schemas/studies/compact-sizes.json, run through the service)
       for d in 1e-7 1e-8; do run "run-10x500-agglomerate-$d" --samples 10 --particles 500 --diameter "$d" --curve-points 200 --print-every 10; done ;;
     *) echo "unknown: $w" >&2; exit 2 ;;
   esac
