@@ -3,6 +3,7 @@
 // relative density on a log stress axis, and the numbers read off the curves
 // (data/compaction.csv).
 #include <cmath>
+#include <map>
 #include <sstream>
 #include <utility>
 #include "powdem/io/curve_csv.hpp"
@@ -19,18 +20,22 @@ struct CompactJob {
   json info;                            // DbReader::job
   std::vector<std::pair<long long, io::CurveTable>> curves;  // replica index, curve.csv
   std::vector<std::string> csv;         // the curves' text, in the same order
+  std::vector<bool> not_quasi_static;   // the replica's quasi-static check failed, same order
 };
 
 CompactJob load_compact_job(DbReader& db, long long job) {
   CompactJob c;
   c.job = job;
   c.info = db.job(job);
+  std::map<long long, bool> slow;  // replica index -> quasi_static == false (DbReader::replicas)
+  for (const auto& r : db.replicas(job)) slow[r["index"].get<long long>()] = r["quasi_static"] == false;
   for (const auto& row : db.curves(job)) {
     const std::string text = row["csv"].get<std::string>();
     io::CurveTable t = io::parse_curve_csv(text, "job " + std::to_string(job) + " curve " + row["index"].dump());
     if (!t.has("relative_density") || !t.has("stress_axial") || t.columns.empty() || t.columns[0].empty()) continue;
     c.curves.emplace_back(row["index"].get<long long>(), std::move(t));
     c.csv.push_back(text);
+    c.not_quasi_static.push_back(slow[row["index"].get<long long>()]);
   }
   return c;
 }
@@ -60,7 +65,11 @@ std::string compact_label(const json& info) {
   const json& spec = info["spec"];
   const json& c = spec.is_object() && spec.contains("compact") ? spec["compact"] : json::object();
   return info.value("bond_state", "?") + ", " + fmt(num(info["diameter"]), "%.4g", 1e9) + " nm, " +
-         (c.contains("samples") ? c["samples"].dump() : std::string("100")) + " x " + info["particles"].dump();
+         (c.contains("samples") ? c["samples"].dump() : std::string("100")) + " x " + info["particles"].dump() +
+         // a loading rate the spec sets (the default preset's otherwise)
+         (c.contains("numerics") && c["numerics"].contains("inertial_number")
+              ? ", I = " + fmt(num(c["numerics"]["inertial_number"]), "%.3g")
+              : std::string());
 }
 
 }  // namespace
@@ -75,7 +84,7 @@ std::string compaction_section(DbReader& db, const std::vector<long long>& job_i
   std::ostringstream body, table, csv;
   body << "set datafile separator ','\nset title 'Closed-die compaction (Section 5)'\n"
        << "set xlabel 'relative density'\nset ylabel 'axial stress (MPa)'\nset logscale y\nset format y '%g'\n"
-       << "set grid\nset key top left box opaque font 'sans,9'\nplot ";
+       << "set grid\nset key bottom right box opaque font 'sans,9'\nplot ";
   csv << "job,condition,replicas,final_density,stress_axial_Pa,lateral_ratio,stress_at_050_Pa,stress_at_055_Pa,"
          "stress_at_060_Pa,heterogeneity_start,heterogeneity_end\n";
   table << "<table><tr><th>job</th><th>condition</th><th>replicas</th><th>final density</th>"
@@ -85,7 +94,14 @@ std::string compaction_section(DbReader& db, const std::vector<long long>& job_i
   for (std::size_t ji = 0; ji < jobs.size(); ++ji) {
     const CompactJob& j = jobs[ji];
     if (j.curves.empty()) continue;
-    const std::string colour = kColours[ji % 8], label = compact_label(j.info);
+    const std::string colour = kColours[ji % 8];
+    std::size_t n_slow = 0;
+    for (bool b : j.not_quasi_static) n_slow += b;
+    // A replica whose quasi-static check failed is drawn dashed and said so in the label.
+    const std::string label =
+        compact_label(j.info) + (n_slow == 0 ? std::string()
+                                             : n_slow == j.curves.size() ? std::string(", not quasi-static")
+                                                                          : ", " + std::to_string(n_slow) + " not quasi-static (dashed)");
     std::vector<double> rho_end, s_end, ratio, s50, s55, s60, h0, h1;
     for (std::size_t k = 0; k < j.curves.size(); ++k) {
       const auto& [index, t] = j.curves[k];
@@ -94,7 +110,7 @@ std::string compaction_section(DbReader& db, const std::vector<long long>& job_i
       const auto col = [&](const char* name) { return std::to_string(t.index_of(name) + 1); };
       body << (first ? "" : ", \\\n     ") << "'../data/" << stem << ".csv' skip 1 using " << col("relative_density")
            << ":($" << col("stress_axial") << " > 0 ? $" << col("stress_axial") << "*1e-6 : NaN) with lines lw 1.5 lc rgb '"
-           << colour << "' " << (k == 0 ? "title " + gp_quote("job " + std::to_string(j.job) + ": " + label) + " noenhanced"
+           << colour << "' " << (j.not_quasi_static[k] ? "dt 2 " : "") << (k == 0 ? "title " + gp_quote("job " + std::to_string(j.job) + ": " + label) + " noenhanced"
                                         : std::string("notitle"));
       first = false;
       const auto& rho = t.columns[t.index_of("relative_density")];

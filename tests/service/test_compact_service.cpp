@@ -135,6 +135,13 @@ TEST(CompactService, JobRunsStoresItsCurvesAndRefusesWeibull) {
   EXPECT_EQ(replicas, "2");
   EXPECT_NEAR(std::stod(final_density), 0.5 * (rows[0]["D"].get<double>() + rows[1]["D"].get<double>()), 1e-12);
   EXPECT_EQ(read_file(rep + "/index.html").find("Weibull plots"), std::string::npos);
+  // A replica whose quasi-static check failed is drawn dashed, the others solid.
+  const std::string gp = read_file(rep + "/figures/compaction.gp");
+  std::size_t dashed = 0;
+  for (auto at = gp.find(" dt 2 "); at != std::string::npos; at = gp.find(" dt 2 ", at + 1)) ++dashed;
+  EXPECT_EQ(static_cast<long long>(dashed),
+            query_int(db, "SELECT COUNT(*) FROM replicas WHERE json_extract(result, '$.quasi_static.ok') = 0"))
+      << gp;
 
   // finished_replicas: the documented columns, NULL where compaction has none.
   EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM finished_replicas WHERE test='compact' AND strength IS NULL "
