@@ -103,28 +103,30 @@ TEST(Budget, WorkerFailsAReplicaOverItsWallTimeAndTakesTheNext) {
 }
 
 // Memory: over --max-replica-memory at a progress check, a clear failure; in a stage without
-// progress checks (E = 2 Pa, admitted by a coordinator without a budget: the preparation's
-// neighbour grid grows to gigabytes), the worker reports the breach and replaces itself.
+// progress checks (a packing of a million particles to cut the sample from, admitted by a
+// coordinator without a budget: its generation holds ~90 MB before the replica's first
+// progress call, while a 60-particle replica cut from the cached 20000-particle packing needs
+// far less than the 64 MiB budget), the worker reports the breach and replaces itself.
 TEST(Budget, WorkerFailsAReplicaOverItsMemoryAndSurvives) {
   TempDir dir;
   Coordinator co(dir, {"--heartbeat-ms", kPoolBeat, "--liveness", "5", "--max-particle-steps", "0", "--max-memory", "0"});
   ASSERT_TRUE(wait_ready(co.endpoint, 10));
   Process worker({POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1", "--heartbeat-ms", kPoolBeat, "--name",
-                  "m", "--max-replica-memory", "150MiB"},
+                  "m", "--max-replica-memory", "64MiB"},
                  dir.file("m.log"), {{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
   auto client = [&](const json& spec) {
     const Output o = run({POWDEM_PATH, "--server", co.endpoint, "submit", "--json", dir.write("s.json", spec.dump())});
     EXPECT_EQ(o.code, 0) << o.err;
     return o.code == 0 ? json::parse(o.out)["job"].get<long long>() : -1;
   };
-  json soft = tiny("agglomerate");
-  soft["material"] = {{"E", 2.0}};
-  const long long job = client(soft);
+  json big = tiny("agglomerate");
+  big["sample"] = {{"packing_particles", 1000000}};
+  const long long job = client(big);
   const std::string state = "SELECT COUNT(*) FROM replicas WHERE state='failed' AND job_id=" + std::to_string(job);
   ASSERT_TRUE(eventually([&] { return query_int(co.db, state) == 1; }, 90)) << read_file(dir.file("m.log"));
   const std::string error = query_text(co.db, "SELECT error FROM replicas WHERE job_id=" + std::to_string(job));
   EXPECT_NE(error.find("memory budget exceeded: "), std::string::npos) << error;
-  EXPECT_NE(error.find(" > 150 MiB"), std::string::npos) << error;
+  EXPECT_NE(error.find(" > 64 MiB"), std::string::npos) << error;
   EXPECT_NE(error.find("restarts"), std::string::npos) << error;
   EXPECT_TRUE(worker.running());
   // The same process (pid), a new session: it takes the next replica.

@@ -13,6 +13,7 @@ using powdem::dem::pi;
 using powdem::dem::Vec3;
 using powdem::scene::GapPair;
 using powdem::scene::near_pairs;
+using powdem::scene::near_pairs_grid_cells;
 using powdem::scene::solid_fraction_in_sphere;
 
 namespace {
@@ -91,6 +92,29 @@ TEST(NearPairs, OpenFlatAndElongatedClouds) {
   expect_same_pairs(p, brute_pairs(same, 0.0, 0.0));
   // Fewer than two particles: nothing.
   EXPECT_TRUE(near_pairs({Vec3(0, 0, 0)}, {0.5}, 1.0, 0.0).empty());
+}
+
+TEST(NearPairs, SparseCloudSpreadFarApartKeepsASmallGrid) {
+  // 60 particles spread over 1e5 radii (a nonsensical material once spread a sample so): the
+  // cutoff-wide grid would be 512^3 cells; it is capped at 4 N and finds the same pairs.
+  Cloud c = random_cloud(60, Vec3::Constant(1e5), 7);
+  c.x[1] = c.x[0] + Vec3(0.9, 0, 0);  // two pairs that do overlap, wherever the others are
+  c.x[3] = c.x[2] + Vec3(0, 0.5, 0.4);
+  for (double tol : {0.0, 1.0}) {
+    SCOPED_TRACE(tol);
+    EXPECT_LE(near_pairs_grid_cells(c.x, c.r, tol, 0.0), 240u);
+    const auto want = brute_pairs(c, tol, 0.0);
+    EXPECT_GE(want.size(), 2u);
+    expect_same_pairs(near_pairs(c.x, c.r, tol, 0.0), want);
+  }
+  // A dense cloud keeps its cutoff-wide cells (8 / (2 r_max + tol) per axis).
+  const Cloud dense = random_cloud(400, Vec3(8, 8, 8), 11);
+  const std::size_t cells = near_pairs_grid_cells(dense.x, dense.r, 0.05, 0.0);
+  EXPECT_EQ(cells, 216u);  // 6 per axis: floor(7.9x / 1.15)
+  // A flat cloud keeps a single layer of cells when capped.
+  Cloud flat = random_cloud(50, Vec3(1e4, 1e4, 0.5), 3);
+  expect_same_pairs(near_pairs(flat.x, flat.r, 0.1, 0.0), brute_pairs(flat, 0.1, 0.0));
+  EXPECT_LE(near_pairs_grid_cells(flat.x, flat.r, 0.1, 0.0), 200u);
 }
 
 TEST(NearPairs, PeriodicMatchesMinimumImageBruteForce) {

@@ -7,20 +7,61 @@ namespace powdem::scene {
 
 using dem::Vec3;
 
+namespace {
+
+// The cell grid of near_pairs: its box (lo, hi) and cells per axis. Cells are at least `cut`
+// wide (so every pair within the cutoff is in neighbouring cells) and, for a sparse cloud,
+// wider: the grid has at most max(27, 4 N) cells, whatever the spread of the positions (60
+// particles spread over centimetres by a nonsensical material once asked for 512^3 cells of
+// empty vectors, 3.2 GB). Coarser cells change the work, not the pairs found.
+struct Grid {
+  Vec3 lo, hi;
+  std::array<int, 3> n{};
+};
+
+Grid make_grid(const std::vector<Vec3>& x, const std::vector<double>& r, double tol, double L) {
+  Grid g;
+  double r_max = 0.0;
+  for (double ri : r) r_max = std::max(r_max, ri);
+  const double cut = 2.0 * r_max + std::max(tol, 0.0);
+  g.lo = x[0];
+  g.hi = x[0];
+  for (const auto& p : x) { g.lo = g.lo.cwiseMin(p); g.hi = g.hi.cwiseMax(p); }
+  const bool per = L > 0.0;
+  if (per) { g.lo.setZero(); g.hi.setConstant(L); }
+  double m[3];
+  for (int k = 0; k < 3; ++k) m[k] = std::clamp(std::floor((g.hi[k] - g.lo[k]) / cut), 1.0, 512.0);
+  const double cap = std::max(27.0, 4.0 * double(x.size()));
+  if (m[0] * m[1] * m[2] > cap) {
+    // Shrink every axis by the same factor (flat clouds keep their single layer), rounding
+    // down, so cells only get wider; repeat while rounding left too many.
+    double f = std::cbrt(cap / (m[0] * m[1] * m[2]));
+    while (m[0] * m[1] * m[2] > cap) {
+      for (int k = 0; k < 3; ++k) m[k] = std::max(1.0, std::floor(m[k] * f));
+      f = 0.9;
+    }
+  }
+  for (int k = 0; k < 3; ++k) g.n[k] = int(m[k]);
+  if (per) for (int k = 0; k < 3; ++k) if (g.n[k] < 3) g.n[k] = 1;
+  return g;
+}
+
+}  // namespace
+
+std::size_t near_pairs_grid_cells(const std::vector<Vec3>& x, const std::vector<double>& r, double tol, double L) {
+  if (x.size() < 2) return 0;
+  const Grid g = make_grid(x, r, tol, L);
+  return std::size_t(g.n[0]) * std::size_t(g.n[1]) * std::size_t(g.n[2]);
+}
+
 std::vector<GapPair> near_pairs(const std::vector<Vec3>& x, const std::vector<double>& r, double tol, double L) {
   const std::size_t N = x.size();
   std::vector<GapPair> out;
   if (N < 2) return out;
-  double r_max = 0.0;
-  for (double ri : r) r_max = std::max(r_max, ri);
-  const double cut = 2.0 * r_max + std::max(tol, 0.0);
-  Vec3 lo = x[0], hi = x[0];
-  for (const auto& p : x) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
   const bool per = L > 0.0;
-  if (per) { lo.setZero(); hi.setConstant(L); }
-  std::array<int, 3> n{};
-  for (int k = 0; k < 3; ++k) n[k] = std::clamp(int((hi[k] - lo[k]) / cut), 1, 512);
-  if (per) for (int k = 0; k < 3; ++k) if (n[k] < 3) n[k] = 1;
+  const Grid g = make_grid(x, r, tol, L);
+  const Vec3 lo = g.lo, hi = g.hi;
+  const std::array<int, 3> n = g.n;
   auto cell_of = [&](const Vec3& p, int k) {
     int c = int(std::floor((p[k] - lo[k]) / (hi[k] - lo[k] + 1e-300) * n[k]));
     return per ? ((c % n[k]) + n[k]) % n[k] : std::clamp(c, 0, n[k] - 1);

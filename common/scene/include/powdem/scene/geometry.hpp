@@ -17,6 +17,11 @@ struct GapPair {
 std::vector<GapPair> near_pairs(const std::vector<dem::Vec3>& x, const std::vector<double>& r, double tol,
                                 double L = 0.0);
 
+// The number of cells of near_pairs' grid for these arguments: cells at least as wide as the
+// cutoff, at most max(27, 4 N) of them however far the positions spread.
+std::size_t near_pairs_grid_cells(const std::vector<dem::Vec3>& x, const std::vector<double>& r, double tol,
+                                  double L = 0.0);
+
 // Geometric overlap limit: Gauss-Seidel sweeps over the pairs in pair order (deterministic);
 // each pair overlapping by more than h_max is pushed apart symmetrically along its centre
 // line to an overlap of h_max - margin. Sweeps stop once the deepest overlap met in a sweep
