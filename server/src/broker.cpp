@@ -73,7 +73,8 @@ std::string Broker::refusal(const proto::Routed& routed) const {
   const Command c = routed.envelope->command;
   const bool client_command = c == Command::Request;
   const bool worker_command = c == Command::Ready || c == Command::Heartbeat || c == Command::Progress ||
-                              c == Command::Result || c == Command::Failed || c == Command::Disconnect;
+                              c == Command::Result || c == Command::Failed || c == Command::Disconnect ||
+                              c == Command::Checkpoint;
   if (role == proto::kRoleAny) return {};
   if (client_command && role != proto::kRoleClient) return "a " + (role.empty() ? std::string("keyless") : role) + " key cannot send requests";
   if (worker_command && role != proto::kRoleWorker) return "a " + (role.empty() ? std::string("keyless") : role) + " key cannot act as a worker";
@@ -137,7 +138,54 @@ void Broker::release(Worker& w) {
   w.replica.reset();
   w.job = 0;
   w.strain = w.strain_max = 0;
+  w.steps = 0;
   w.confirmed = false;
+}
+
+namespace {
+// What a RESULT or FAILED says the worker did with the checkpoint its WORK carried.
+ResumeReport resume_report(const json& b) {
+  ResumeReport r;
+  if (b.contains("resumed_from_step") && b["resumed_from_step"].is_number_integer())
+    r.from_step = b["resumed_from_step"].get<long long>();
+  if (b.contains("resume_refused") && b["resume_refused"].is_string())
+    r.refused = proto::valid_utf8(b["resume_refused"].get<std::string>()).substr(0, 2000);
+  return r;
+}
+}  // namespace
+
+void Broker::on_checkpoint(Worker& w, const std::string& peer, const proto::Envelope& e) {
+  const json& b = e.body;
+  const long long r = b.at("replica").get<long long>();
+  StoredCheckpoint c;
+  c.test = b.at("test").get<std::string>();
+  c.spec_hash = b.at("spec_hash").get<std::string>();
+  c.step = b.at("step").get<long long>();
+  c.strain = b.value("strain", 0.0);
+  c.strain_max = b.value("strain_max", 0.0);
+  const std::size_t size = e.payload.size();
+  Outcome outcome = Outcome::Ignored;
+  std::string why;
+  if (size == 0 || size > options_.max_checkpoint_bytes) {
+    why = "refused: " + std::to_string(size) + " bytes, " +
+          (size == 0 ? std::string("empty") : "above the limit of " + std::to_string(options_.max_checkpoint_bytes) +
+                                                  " (powdemd --max-checkpoint-bytes)");
+  } else if (c.step < 0 || c.test.empty() || c.test.size() > 64 || c.spec_hash.empty() || c.spec_hash.size() > 32) {
+    why = "refused: a malformed summary (test, spec_hash, step)";
+  } else {
+    c.bytes = e.payload;
+    outcome = store_.store_checkpoint(r, c, w.session, clock_());
+    if (outcome == Outcome::Refused) why = "ignored: that session does not hold the replica's lease";
+    if (outcome == Outcome::Ignored) why = "ignored: the replica is " + store_.replica_state(r) + " (not active)";
+    if (outcome == Outcome::Duplicate) why = "ignored: not later than the one kept";
+  }
+  if (outcome == Outcome::Stored)
+    spdlog::info("replica {}: checkpoint at step {} kept ({} bytes, strain {:.4g} of {:.4g}, from {})", r, c.step, size,
+                 c.strain, c.strain_max, w.name);
+  else
+    spdlog::warn("replica {}: checkpoint at step {} ({} bytes) from {} ({}) {}", r, c.step, size, w.name,
+                 proto::printable(peer), why);
+  send(peer, Command::Reply, e.job, {{"checkpoint", r}, {"step", c.step}, {"stored", outcome == Outcome::Stored}});
 }
 
 void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
@@ -208,6 +256,7 @@ void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
         if (e.command == Command::Progress && w.replica == r) {
           w.strain = b.value("strain", 0.0);
           w.strain_max = b.value("strain_max", 0.0);
+          w.steps = b.value("steps", 0LL);
         }
       }
       break;
@@ -221,11 +270,13 @@ void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
         if (const auto invalid = io::check_result(result); !invalid.empty())
           outcome = store_.store_failure(r, std::nullopt, "invalid result from worker " + w.name + ": " + invalid, session, now);
         else
-          outcome = store_.store_result(r, result, b.value("curve_csv", std::string()), w.name, session, now);
+          outcome = store_.store_result(r, result, b.value("curve_csv", std::string()), w.name, session, now,
+                                        resume_report(b));
       } else if (b.value("kind", std::string()) != "cancelled") {
         const std::optional<long long> seed =
             b.contains("seed") && b["seed"].is_number_integer() ? std::optional<long long>(b["seed"].get<long long>()) : std::nullopt;
-        outcome = store_.store_failure(r, seed, b.value("error", std::string("unknown error")), session, now);
+        outcome = store_.store_failure(r, seed, b.value("error", std::string("unknown error")), session, now,
+                                       resume_report(b));
         if (outcome == Outcome::Stored) spdlog::warn("replica {} failed on {}: {}", r, w.name, b.value("error", std::string()));
       }
       const char* what = e.command == Command::Result ? "result" : "failure";
@@ -238,8 +289,16 @@ void Broker::on_worker(const std::string& peer, const proto::Envelope& e) {
       send(peer, Command::Reply, e.job, {{"ack", r}, {"stored", outcome == Outcome::Stored}});
       if (w.replica == r) release(w);
       if (outcome == Outcome::Stored && e.command == Command::Result) check_adaptive(store_.job_of(r));
+      if (outcome == Outcome::Stored && (b.contains("resumed_from_step") || b.contains("resume_refused")))
+        spdlog::info("replica {}: {}", r, b.contains("resumed_from_step")
+                                              ? "resumed from step " + b["resumed_from_step"].dump()
+                                              : "checkpoint refused by the worker, ran from the beginning: " +
+                                                    b.value("resume_refused", std::string()));
       break;
     }
+    case Command::Checkpoint:
+      on_checkpoint(w, peer, e);
+      break;
     default:
       spdlog::warn("unexpected {} from worker {}", proto::command_name(e.command), w.name);
   }
@@ -282,10 +341,21 @@ void Broker::dispatch() {
     w.dispatched_at = now;
     w.confirmed = false;
     last_job_ = next->job;
-    send(w.peer, Command::Work, std::to_string(next->job),
-         {{"replica", next->replica}, {"index", next->index}, {"job_seed", next->spec.at("seed")},
-          {"attempt", next->attempt}, {"spec", next->spec}});
-    spdlog::debug("replica {} (job {} #{}) -> {}", next->replica, next->job, next->index, w.name);
+    json body = {{"replica", next->replica}, {"index", next->index}, {"job_seed", next->spec.at("seed")},
+                 {"attempt", next->attempt}, {"spec", next->spec}};
+    proto::Envelope work{Command::Work, std::to_string(next->job), {}};
+    if (const auto& c = next->checkpoint) {
+      // The replica's latest checkpoint goes with it (bytes frame); the worker resumes from it.
+      body["checkpoint"] = {{"test", c->test}, {"spec_hash", c->spec_hash}, {"step", c->step}, {"strain", c->strain},
+                            {"strain_max", c->strain_max}, {"bytes", c->bytes.size()}, {"attempt", c->attempt}};
+      work.payload = c->bytes;
+      spdlog::info("replica {} (job {} #{}) -> {} with its checkpoint at step {} ({} bytes, attempt {})",
+                   next->replica, next->job, next->index, w.name, c->step, c->bytes.size(), c->attempt);
+    } else {
+      spdlog::debug("replica {} (job {} #{}) -> {}", next->replica, next->job, next->index, w.name);
+    }
+    work.body = std::move(body);
+    proto::send_to(socket_, w.peer, work);
   }
 }
 

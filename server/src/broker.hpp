@@ -15,6 +15,7 @@
 #include "powdem/analysis/weibull_analysis.hpp"
 #include "powdem/io/cost_estimate.hpp"
 #include "powdem/proto/envelope.hpp"
+#include "powdem/proto/limits.hpp"
 #include "powdem/proto/security.hpp"
 #include "store.hpp"
 
@@ -33,6 +34,8 @@ struct BrokerOptions {
   // Per-replica budgets at submit (docs/SERVICE.md, Budgets): a spec whose estimate exceeds
   // them is refused naming the field.
   io::Budget budget{io::kDefaultMaxParticleSteps, io::kDefaultMaxMemoryBytes};
+  // The largest checkpoint kept (docs/SERVICE.md, Checkpoints); a larger one is refused.
+  std::size_t max_checkpoint_bytes = proto::kMaxCheckpointBytes;
 };
 
 // A request the broker refuses; code is one of bad_request, bad_spec, not_found.
@@ -61,6 +64,7 @@ class Broker {
     std::optional<long long> replica;
     long long job = 0;
     double strain = 0, strain_max = 0;
+    long long steps = 0;       // of its replica, from its latest PROGRESS
     double lease_written = 0;  // when its replica's lease was last renewed in the store
     double dispatched_at = 0;  // when its replica was sent
     bool confirmed = false;    // it named its replica in a HEARTBEAT or PROGRESS
@@ -80,6 +84,8 @@ class Broker {
   nlohmann::json worker_list();
   Worker& touch(const std::string& session, const std::string& peer, const nlohmann::json& body);
   void release(Worker& worker);
+  // A CHECKPOINT: kept as the replica's latest if its sender holds the lease (docs/SERVICE.md).
+  void on_checkpoint(Worker& worker, const std::string& peer, const proto::Envelope& envelope);
   void lose_worker(const std::string& session, const std::string& reason, bool graceful = false);
   void dispatch();
   void heartbeat();

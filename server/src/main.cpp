@@ -36,11 +36,23 @@ int main(int argc, char** argv) {
       ->capture_default_str()->check(CLI::NonNegativeNumber);
   app.add_option("--max-memory", max_memory, "refuse at submit a spec whose replica is estimated to need more (0: no limit)")
       ->capture_default_str();
+  std::string max_checkpoint = "256MiB";
+  app.add_option("--max-checkpoint-bytes", max_checkpoint,
+                 "largest replica checkpoint kept from a worker, e.g. 256MiB (docs/SERVICE.md, Checkpoints)")
+      ->capture_default_str();
   if (const auto exit = daemon::parse(app, argc, argv, common)) return *exit;
   try {
     options.budget.max_memory_bytes = io::parse_bytes(max_memory);
   } catch (const std::invalid_argument& e) {
     spdlog::error("--max-memory: {}", e.what());
+    return daemon::kExitUsage;
+  }
+  try {
+    const double bytes = io::parse_bytes(max_checkpoint);
+    if (!(bytes >= 1)) throw std::invalid_argument("must be at least 1 byte, got " + max_checkpoint);
+    options.max_checkpoint_bytes = static_cast<std::size_t>(bytes);
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("--max-checkpoint-bytes: {}", e.what());
     return daemon::kExitUsage;
   }
   options.heartbeat_s = common.heartbeat_s();

@@ -88,7 +88,7 @@ json Broker::worker_list() {
                    {"state", w.replica ? "busy" : "idle"},
                    {"replica", w.replica ? json(*w.replica) : json(nullptr)},
                    {"job", w.job ? json(w.job) : json(nullptr)},
-                   {"strain", w.strain}, {"strain_max", w.strain_max},
+                   {"strain", w.strain}, {"strain_max", w.strain_max}, {"steps", w.steps},
                    {"expires_in", w.expiry - now}});
   }
   return out;

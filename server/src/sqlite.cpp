@@ -23,6 +23,11 @@ Statement& Statement::bind(int i, const std::string& v) {
   check_bind(db_, sqlite3_bind_text(stmt_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
   return *this;
 }
+Statement& Statement::bind_blob(int i, std::string_view v) {
+  // SQLITE_STATIC: no copy of a checkpoint's megabytes; the caller keeps them until run().
+  check_bind(db_, sqlite3_bind_blob64(stmt_, i, v.data(), v.size(), SQLITE_STATIC));
+  return *this;
+}
 Statement& Statement::bind(int i, std::nullopt_t) {
   check_bind(db_, sqlite3_bind_null(stmt_, i));
   return *this;
@@ -48,6 +53,10 @@ double Statement::real(int col) const { return sqlite3_column_double(stmt_, col)
 std::string Statement::text(int col) const {
   const auto* p = sqlite3_column_text(stmt_, col);
   return p ? std::string(reinterpret_cast<const char*>(p), sqlite3_column_bytes(stmt_, col)) : std::string();
+}
+std::string Statement::blob(int col) const {
+  const auto* p = sqlite3_column_blob(stmt_, col);
+  return p ? std::string(static_cast<const char*>(p), sqlite3_column_bytes(stmt_, col)) : std::string();
 }
 std::optional<long long> Statement::opt_integer(int col) const {
   if (null(col)) return std::nullopt;

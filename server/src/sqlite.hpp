@@ -5,6 +5,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <sqlite3.h>
 
 namespace powdem::server {
@@ -24,6 +25,8 @@ class Statement {
   Statement& bind(int i, double v);
   Statement& bind(int i, const std::string& v);
   Statement& bind(int i, std::nullopt_t);
+  // A BLOB (bytes as they are); the bytes must stay alive until the statement has run.
+  Statement& bind_blob(int i, std::string_view bytes);
   template <class T>
   Statement& bind(int i, const std::optional<T>& v) {
     return v ? bind(i, *v) : bind(i, std::nullopt);
@@ -35,6 +38,7 @@ class Statement {
   long long integer(int col) const;
   double real(int col) const;
   std::string text(int col) const;
+  std::string blob(int col) const;  // a BLOB column's bytes
   std::optional<long long> opt_integer(int col) const;
   std::optional<double> opt_real(int col) const;
   // The result columns (for views whose columns the caller does not know in advance).

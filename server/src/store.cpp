@@ -199,13 +199,69 @@ std::optional<Assignment> Store::next_queued(long long after_job) {
   static constexpr const char* kAfter =
       "SELECT r.id, r.job_id, r.idx, r.attempts, j.spec FROM replicas r JOIN jobs j ON j.id = r.job_id "
       "WHERE r.state='queued' AND r.job_id > ?1 ORDER BY r.job_id, r.idx LIMIT 1";
-  if (auto a = pick(kAfter, after_job)) return a;
-  return pick(kAfter, 0);
+  auto a = pick(kAfter, after_job);
+  if (!a) a = pick(kAfter, 0);
+  if (a) a->checkpoint = checkpoint(a->replica);
+  return a;
+}
+
+std::optional<StoredCheckpoint> Store::checkpoint(long long replica) {
+  auto s = db_.prepare("SELECT test, spec_hash, step, strain, strain_max, bytes, attempt, received_at "
+                       "FROM checkpoints WHERE replica_id=?1");
+  s.bind(1, replica);
+  if (!s.step()) return std::nullopt;
+  StoredCheckpoint c;
+  c.test = s.text(0);
+  c.spec_hash = s.text(1);
+  c.step = s.integer(2);
+  c.strain = s.real(3);
+  c.strain_max = s.real(4);
+  c.bytes = s.blob(5);
+  c.attempt = static_cast<int>(s.integer(6));
+  c.received_at = s.real(7);
+  return c;
+}
+
+Outcome Store::store_checkpoint(long long replica, const StoredCheckpoint& c, const std::string& session, double now) {
+  Transaction t(db_);
+  const std::string state = replica_state(replica);
+  if (state != "queued" && state != "running") return Outcome::Ignored;
+  if (lease_session(replica) != session || session.empty()) return Outcome::Refused;
+  auto held = db_.prepare("SELECT step FROM checkpoints WHERE replica_id=?1");
+  held.bind(1, replica);
+  if (held.step() && held.integer(0) >= c.step) return Outcome::Duplicate;
+  auto a = db_.prepare("SELECT attempts, job_id FROM replicas WHERE id=?1");
+  a.bind(1, replica);
+  a.step();
+  db_.prepare("INSERT OR REPLACE INTO checkpoints(replica_id, job_id, session, attempt, test, spec_hash, step, strain, "
+              "strain_max, size, received_at, bytes) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)")
+      .bind(1, replica).bind(2, a.integer(1)).bind(3, session).bind(4, a.integer(0)).bind(5, c.test)
+      .bind(6, c.spec_hash).bind(7, c.step).bind(8, c.strain).bind(9, c.strain_max)
+      .bind(10, static_cast<long long>(c.bytes.size())).bind(11, now).bind_blob(12, c.bytes)
+      .run();
+  t.commit();
+  return Outcome::Stored;
+}
+
+void Store::record_resume(long long replica, const ResumeReport& r, double now) {
+  if (!r.from_step && r.refused.empty()) return;
+  db_.prepare("INSERT INTO resumes(replica_id, attempt, resumed_from_step, refused, at) "
+              "SELECT id, attempts, ?2, ?3, ?4 FROM replicas WHERE id=?1 "
+              "ON CONFLICT(replica_id, attempt) DO UPDATE SET resumed_from_step=excluded.resumed_from_step, "
+              "refused=excluded.refused, at=excluded.at")
+      .bind(1, replica).bind(2, r.from_step)
+      .bind(3, r.refused.empty() ? std::optional<std::string>() : std::optional<std::string>(r.refused))
+      .bind(4, now).run();
 }
 
 void Store::mark_running(long long replica, const std::string& worker, const std::string& session, double now,
                          double lease_expires) {
   Transaction t(db_);
+  // The checkpoint this dispatch carries (if any) is recorded as offered to the attempt.
+  db_.prepare("INSERT OR REPLACE INTO resumes(replica_id, attempt, offered_step, at) "
+              "SELECT c.replica_id, r.attempts + 1, c.step, ?2 FROM checkpoints c JOIN replicas r ON r.id = c.replica_id "
+              "WHERE c.replica_id=?1")
+      .bind(1, replica).bind(2, now).run();
   db_.prepare("INSERT OR REPLACE INTO leases(replica_id, session, confirmed) VALUES (?1, ?2, 0)")
       .bind(1, replica).bind(2, session).run();
   db_.prepare(
@@ -251,13 +307,16 @@ bool Store::adopt(long long replica, const std::string& worker, const std::strin
 }
 
 Outcome Store::store_result(long long replica, const json& result, const std::string& curve_csv,
-                            const std::string& worker, const std::string& session, double now) {
+                            const std::string& worker, const std::string& session, double now,
+                            const ResumeReport& resume) {
   Transaction t(db_);
   const std::string state = replica_state(replica);
   if (state == "done") return Outcome::Duplicate;
   if (state != "queued" && state != "running") return Outcome::Ignored;
   if (lease_session(replica) != session || session.empty()) return Outcome::Refused;
   db_.prepare("DELETE FROM leases WHERE replica_id=?1").bind(1, replica).run();
+  db_.prepare("DELETE FROM checkpoints WHERE replica_id=?1").bind(1, replica).run();  // it has served
+  record_resume(replica, resume, now);
   // Only the common core goes into columns; the test's block stays in the result JSON,
   // where its view (<test>_replicas) finds it.
   const auto wall = result.contains("wall_seconds") && result["wall_seconds"].is_number()
@@ -281,12 +340,14 @@ Outcome Store::store_result(long long replica, const json& result, const std::st
 }
 
 Outcome Store::store_failure(long long replica, std::optional<long long> seed, const std::string& error,
-                             const std::string& session, double now) {
+                             const std::string& session, double now, const ResumeReport& resume) {
   Transaction t(db_);
   const std::string state = replica_state(replica);
   if (state != "queued" && state != "running") return Outcome::Ignored;
   if (lease_session(replica) != session || session.empty()) return Outcome::Refused;
   db_.prepare("DELETE FROM leases WHERE replica_id=?1").bind(1, replica).run();
+  db_.prepare("DELETE FROM checkpoints WHERE replica_id=?1").bind(1, replica).run();  // failed for good
+  record_resume(replica, resume, now);
   db_.prepare("UPDATE replicas SET state='failed', finished_at=?2, error=?3, seed=COALESCE(?4, seed), "
               "lease_expires=NULL WHERE id=?1")
       .bind(1, replica).bind(2, now).bind(3, error).bind(4, seed).run();
@@ -317,6 +378,7 @@ std::string Store::lose(long long replica, const std::string& reason, int max_at
         .run();
     state = "queued";
   } else if (attempts >= max_attempts) {
+    db_.prepare("DELETE FROM checkpoints WHERE replica_id=?1").bind(1, replica).run();
     db_.prepare("UPDATE replicas SET state='failed', finished_at=?2, error=?3, lease_expires=NULL WHERE id=?1")
         .bind(1, replica).bind(2, now)
         .bind(3, reason + " (attempt " + std::to_string(attempts) + " of " + std::to_string(max_attempts) +
@@ -342,6 +404,7 @@ std::vector<long long> Store::cancel(long long job, double now) {
   db_.prepare("DELETE FROM leases WHERE replica_id IN (SELECT id FROM replicas WHERE job_id=?1 AND state IN "
               "('queued','running'))")
       .bind(1, job).run();
+  db_.prepare("DELETE FROM checkpoints WHERE job_id=?1").bind(1, job).run();
   db_.prepare("UPDATE replicas SET state='cancelled', finished_at=?2, lease_expires=NULL "
               "WHERE job_id=?1 AND state IN ('queued','running')")
       .bind(1, job).bind(2, now).run();
@@ -382,6 +445,8 @@ long long Store::stop_adaptive(long long job, const std::string& reason, const s
                                double sigma0, double ci_low, double ci_high, double now) {
   Transaction t(db_);
   db_.prepare("DELETE FROM leases WHERE replica_id IN (SELECT id FROM replicas WHERE job_id=?1 AND state='queued')")
+      .bind(1, job).run();
+  db_.prepare("DELETE FROM checkpoints WHERE replica_id IN (SELECT id FROM replicas WHERE job_id=?1 AND state='queued')")
       .bind(1, job).run();
   db_.prepare("UPDATE replicas SET state='cancelled', finished_at=?2, error=?3, lease_expires=NULL "
               "WHERE job_id=?1 AND state='queued'")
@@ -495,8 +560,12 @@ std::vector<std::string> Store::headline_columns(const std::string& test) {
 }
 
 json Store::replicas(long long job) {
+  // With the checkpoint kept (its step) and what the latest attempt did with the one it was
+  // given (docs/SERVICE.md, Checkpoints).
   auto s = db_.prepare(
-      "SELECT id, idx, seed, state, attempts, worker, wall_time, error FROM replicas WHERE job_id=?1 ORDER BY idx");
+      "SELECT r.id, r.idx, r.seed, r.state, r.attempts, r.worker, r.wall_time, r.error, c.step, m.resumed_from_step, "
+      "m.refused FROM replicas r LEFT JOIN checkpoints c ON c.replica_id = r.id "
+      "LEFT JOIN resumes m ON m.replica_id = r.id AND m.attempt = r.attempts WHERE r.job_id=?1 ORDER BY r.idx");
   s.bind(1, job);
   json out = json::array();
   std::map<long long, std::size_t> row_of;  // replica id -> row
@@ -504,7 +573,9 @@ json Store::replicas(long long job) {
     row_of[s.integer(0)] = out.size();
     out.push_back({{"index", s.integer(1)}, {"seed", opt(s.opt_integer(2))}, {"state", s.text(3)},
                    {"attempts", s.integer(4)}, {"worker", s.null(5) ? json(nullptr) : json(s.text(5))},
-                   {"wall_time", opt(s.opt_real(6))}, {"error", s.null(7) ? json(nullptr) : json(s.text(7))}});
+                   {"wall_time", opt(s.opt_real(6))}, {"error", s.null(7) ? json(nullptr) : json(s.text(7))},
+                   {"checkpoint_step", opt(s.opt_integer(8))}, {"resumed_from_step", opt(s.opt_integer(9))},
+                   {"resume_refused", s.null(10) ? json(nullptr) : json(s.text(10))}});
   }
   // The test's headline fields, from its view (NULL until a replica is done).
   const std::string view = test_view(job_test(job));

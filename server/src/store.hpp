@@ -11,10 +11,30 @@
 
 namespace powdem::server {
 
+// A replica's checkpoint as its worker described it (docs/SERVICE.md, Checkpoints). The
+// bytes are opaque to the coordinator (it never runs the engine): the worker that resumes
+// from them checks them.
+struct StoredCheckpoint {
+  std::string test;
+  std::string spec_hash;  // decimal, as io::spec_hash gives it
+  long long step = 0;
+  double strain = 0, strain_max = 0;
+  std::string bytes;
+  int attempt = 0;           // the attempt that sent it
+  double received_at = 0;
+};
+
 struct Assignment {
   long long replica = 0, job = 0, index = 0;
   int attempt = 0;              // 1 for the first run
   nlohmann::json spec;          // the job's normalised spec
+  std::optional<StoredCheckpoint> checkpoint;  // the latest one of an earlier attempt
+};
+
+// What a worker did with the checkpoint its WORK carried (its RESULT or FAILED says).
+struct ResumeReport {
+  std::optional<long long> from_step;  // resumed from this step
+  std::string refused;                 // or: why not (it ran from the beginning)
 };
 
 // Refused: the sender does not hold the replica's lease (docs/SERVICE.md, Reliability).
@@ -57,10 +77,19 @@ class Store {
 
   // Stores a result once, and only from the session holding the replica's lease (Refused
   // otherwise): a second copy, or one for a cancelled replica, changes nothing.
+  // Either one ends the replica: its checkpoint row goes in the same transaction, and what
+  // the worker did with a checkpoint it was given is recorded (table resumes).
   Outcome store_result(long long replica, const nlohmann::json& result, const std::string& curve_csv,
-                       const std::string& worker, const std::string& session, double now);
+                       const std::string& worker, const std::string& session, double now,
+                       const ResumeReport& resume = {});
   Outcome store_failure(long long replica, std::optional<long long> seed, const std::string& error,
-                        const std::string& session, double now);
+                        const std::string& session, double now, const ResumeReport& resume = {});
+  // Keeps `checkpoint` as the replica's latest, in one transaction, only from the session
+  // holding the lease (Refused otherwise), while the replica is queued or running (Ignored
+  // otherwise) and when its step is later than the one kept (Duplicate otherwise).
+  Outcome store_checkpoint(long long replica, const StoredCheckpoint& checkpoint, const std::string& session,
+                           double now);
+  std::optional<StoredCheckpoint> checkpoint(long long replica);
   // The holder went away: requeue, or fail for good. A loss counts as an attempt only when the
   // holder had confirmed the replica and then went silent or restarted (`graceful` false):
   // after max_attempts such losses the replica fails. A holder that never confirmed it (a
@@ -118,6 +147,7 @@ class Store {
  private:
   void check_foreign(const std::string& path);  // refuses a database that is not powdem's
   void finish_job_if_complete(long long job, double now);
+  void record_resume(long long replica, const ResumeReport& resume, double now);  // inside a transaction
   long long insert_job(const nlohmann::json& spec, double now);  // inside a transaction
   Database db_;
 };

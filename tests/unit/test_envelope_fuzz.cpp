@@ -19,8 +19,8 @@ namespace proto = powdem::proto;
 
 constexpr std::uint64_t kSeed = 20260101;
 const std::vector<Command> kCommands = {Command::Ready, Command::Heartbeat, Command::Progress, Command::Result,
-                                        Command::Failed, Command::Disconnect, Command::Work, Command::Cancel,
-                                        Command::Request, Command::Reply, Command::Error};
+                                        Command::Failed, Command::Disconnect, Command::Checkpoint, Command::Work,
+                                        Command::Cancel, Command::Request, Command::Reply, Command::Error};
 
 std::string random_bytes(std::mt19937_64& rng, std::size_t max_len) {
   std::string s(std::uniform_int_distribution<std::size_t>(0, max_len)(rng), '\0');
@@ -146,6 +146,9 @@ Envelope random_envelope(std::mt19937_64& rng) {
   e.job = rng() % 3 == 0 ? std::string() : std::to_string(rng() % 1000000000000ULL);
   e.body = json::object();
   for (int i = 0, n = static_cast<int>(rng() % 6); i < n; ++i) e.body[std::to_string(i).insert(0, 1, 'k')] = random_json(rng, 4);
+  // The bytes frame: always for CHECKPOINT, sometimes for WORK (a checkpoint to resume from).
+  if (proto::needs_payload(e.command) || (proto::takes_payload(e.command) && rng() % 2 == 0))
+    e.payload = random_bytes(rng, 3000) + "x";
   return e;
 }
 
@@ -240,6 +243,17 @@ TEST(EnvelopeFuzz, SpecificRefusals) {
   EXPECT_NE(decode_error({tag, request, "", "[]"}).find("must be an object"), std::string::npos);
   EXPECT_NE(decode_error({}).find("expected 4 frames (tag, command, job, body), got 0"), std::string::npos);
   EXPECT_NE(decode_error({tag, request, "", "{}", ""}).find("got 5"), std::string::npos);
+  // The bytes frame (docs/SERVICE.md, Protocol): a CHECKPOINT must have it, a WORK may, no
+  // other command; its bytes are taken as they are (binary, not UTF-8).
+  const std::string checkpoint(1, '\x07'), work(1, '\x10');
+  EXPECT_NE(decode_error({tag, checkpoint, "3", "{}"}).find("CHECKPOINT without its bytes frame"), std::string::npos);
+  EXPECT_EQ(decode_error({tag, checkpoint, "3", "{}", std::string("\0\xff\xfe", 3)}), "(accepted)");
+  EXPECT_EQ(proto::decode(to_messages({tag, checkpoint, "3", "{}", std::string("\0\xff", 2)})).payload,
+            std::string("\0\xff", 2));
+  EXPECT_EQ(decode_error({tag, work, "3", "{}"}), "(accepted)");
+  EXPECT_EQ(decode_error({tag, work, "3", "{}", "PDMCKPT1"}), "(accepted)");
+  EXPECT_NE(decode_error({tag, std::string(1, '\x04'), "3", "{}", "x"}).find("for RESULT, got 5"), std::string::npos);
+  EXPECT_NE(decode_error({tag, checkpoint, "3", "{}", "x", "y"}).find("got 6"), std::string::npos);
   // A ROUTER's view with only the routing id, and a `first` past the end.
   EXPECT_THROW(proto::decode(to_messages({"peer"}), 1), ProtocolError);
   EXPECT_THROW(proto::decode(to_messages({"peer"}), 5), ProtocolError);
@@ -308,12 +322,14 @@ TEST(EnvelopeFuzz, ValidEnvelopesRoundTripBothWays) {
     EXPECT_EQ(routed.envelope->command, e.command);
     EXPECT_EQ(routed.envelope->job, e.job);
     EXPECT_EQ(routed.envelope->body, e.body) << e.body.dump();
+    EXPECT_EQ(routed.envelope->payload, e.payload);
     proto::send_to(p.router, routed.peer, e);
     const auto back = proto::receive(p.dealer, 5000);
     ASSERT_TRUE(back);
     EXPECT_EQ(back->command, e.command);
     EXPECT_EQ(back->job, e.job);
     EXPECT_EQ(back->body, e.body);
+    EXPECT_EQ(back->payload, e.payload);
   }
 }
 

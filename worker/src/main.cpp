@@ -33,11 +33,26 @@ int main(int argc, char** argv) {
   app.add_option("--sample-dir", options.limits.sample_dir,
                  "the only folder sample.sample_file may name (default: none, sample files refused)")
       ->check(CLI::ExistingDirectory);
+  app.add_option("--checkpoint-every", options.checkpoint_every_s,
+                 "wall time between two checkpoints of a replica sent to the coordinator, s, for a job whose spec "
+                 "has no checkpoint_every_seconds (0: none)")
+      ->capture_default_str()->check(CLI::NonNegativeNumber);
+  std::string max_checkpoint = "256MiB";
+  app.add_option("--max-checkpoint-bytes", max_checkpoint, "largest checkpoint sent to the coordinator, e.g. 256MiB")
+      ->capture_default_str();
   if (const auto exit = daemon::parse(app, argc, argv, common)) return *exit;
   try {
     options.limits.max_bytes = io::parse_bytes(max_memory);
   } catch (const std::invalid_argument& e) {
     spdlog::error("--max-replica-memory: {}", e.what());
+    return daemon::kExitUsage;
+  }
+  try {
+    const double bytes = io::parse_bytes(max_checkpoint);
+    if (!(bytes >= 1)) throw std::invalid_argument("must be at least 1 byte, got " + max_checkpoint);
+    options.max_checkpoint_bytes = static_cast<std::size_t>(bytes);
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("--max-checkpoint-bytes: {}", e.what());
     return daemon::kExitUsage;
   }
   options.argv.assign(argv, argv + argc);

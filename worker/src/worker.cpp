@@ -2,6 +2,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <functional>
 #include <malloc.h>
 #include <random>
 #include <spdlog/spdlog.h>
@@ -25,11 +26,23 @@ std::string hostname() {
   return buffer;
 }
 
+// The checkpoint plan of one replica: the interval (the job's checkpoint_every_seconds, else
+// the worker's default), where the bytes go, and the bytes a requeued replica resumes from.
+struct CheckpointPlan {
+  double every_s = 0.0;
+  std::function<void(std::vector<std::uint8_t>, const io::CheckpointSummary&)> write;
+  std::vector<std::uint8_t> resume;
+};
+
 // Runs one replica on the calling thread; never throws. The budgets (limits.hpp) are checked
 // at every progress call: a breach throws io::RunError from the callback, which the runner
-// passes on as the replica's failure (its message unchanged).
+// passes on as the replica's failure (its message unchanged). A checkpoint to resume from
+// that the runner refuses (io::CheckpointError: corrupt, another spec or format version)
+// costs nothing: the replica runs from the beginning and its RESULT says why
+// (`resume_refused`); one it takes is reported as `resumed_from_step`.
 Finished compute(const proto::Envelope& work, int threads, const ReplicaLimits& limits, std::atomic<bool>& cancel,
-                 std::atomic<double>& strain, std::atomic<double>& strain_max, std::atomic<long long>& steps) {
+                 std::atomic<double>& strain, std::atomic<double>& strain_max, std::atomic<long long>& steps,
+                 CheckpointPlan plan) {
   Finished f;
   const json& b = work.body;
   f.replica = b.at("replica").get<long long>();
@@ -55,8 +68,48 @@ Finished compute(const proto::Envelope& work, int threads, const ReplicaLimits& 
     f.body["error"] = "bad spec: " + refused;
     return f;
   }
+  if (spec.contains("checkpoint_every_seconds") && spec["checkpoint_every_seconds"].is_number())
+    plan.every_s = spec["checkpoint_every_seconds"].get<double>();
+  if (plan.every_s > 0.0 && plan.write) {
+    options.checkpoints.every_seconds = plan.every_s;
+    options.checkpoints.write = plan.write;
+  }
+  std::string refused;  // why the checkpoint given was not resumed from
+  std::optional<long long> resumed_from;
+  if (!plan.resume.empty()) {
+    try {
+      const io::CheckpointSummary held = io::checkpoint_summary(plan.resume);
+      spdlog::info("replica {}: resuming from its checkpoint at step {} (strain {:.4g} of {:.4g}, {} bytes)", f.replica,
+                   held.step, held.strain, held.strain_max, held.bytes);
+      resumed_from = held.step;
+      options.checkpoints.resume = std::move(plan.resume);
+    } catch (const io::CheckpointError& e) {
+      refused = e.what();
+    }
+  }
+  const auto from_scratch = [&](const std::string& why) {
+    refused = why;
+    resumed_from.reset();
+    options.checkpoints.resume.clear();
+    strain = 0;
+    steps = 0;
+    spdlog::warn("replica {}: cannot resume from the checkpoint it was given ({}): running it from the beginning",
+                 f.replica, why);
+  };
+  if (!refused.empty()) from_scratch(refused);
+  const auto report_resume = [&] {
+    if (resumed_from) f.body["resumed_from_step"] = *resumed_from;
+    else if (!refused.empty()) f.body["resume_refused"] = refused;
+  };
   try {
-    io::ReplicaOutput out = io::run_replica(spec, options, progress);
+    io::ReplicaOutput out;
+    try {
+      out = io::run_replica(spec, options, progress);
+    } catch (const io::CheckpointError& e) {
+      if (!resumed_from) throw;  // not about the resume
+      from_scratch(e.what());
+      out = io::run_replica(spec, options, progress);
+    }
     if (cancel) throw io::RunError("cancelled");
     out.result["seed"] = seed;
     out.result["index"] = index;
@@ -78,6 +131,7 @@ Finished compute(const proto::Envelope& work, int threads, const ReplicaLimits& 
     f.body["kind"] = "run";
     f.body["error"] = "unknown exception in run_replica";
   }
+  report_resume();
   return f;
 }
 }  // namespace
@@ -123,8 +177,14 @@ void Worker::send(Command command, const std::string& job, json body) {
 void Worker::start(const proto::Envelope& work) {
   replica_ = work.body.at("replica").get<long long>();
   job_ = work.job.empty() ? 0 : std::stoll(work.job);
-  spdlog::info("replica {} (job {} #{}, attempt {}) started", replica_, job_, work.body.value("index", 0),
-               work.body.value("attempt", 0));
+  attempt_ = work.body.value("attempt", 0);
+  spdlog::info("replica {} (job {} #{}, attempt {}) started{}", replica_, job_, work.body.value("index", 0), attempt_,
+               work.payload.empty() ? "" : " with a checkpoint of " + std::to_string(work.payload.size()) + " bytes");
+  {
+    std::lock_guard lock(mutex_);
+    checkpoint_.reset();
+    checkpoints_replaced_ = 0;
+  }
   cancel_ = false;
   strain_ = 0;
   strain_max_ = 0;
@@ -132,10 +192,21 @@ void Worker::start(const proto::Envelope& work) {
   breach_.clear();
   started_ = Steady::now();
   busy_ = true;
-  compute_ = std::thread([this, work] {
+  CheckpointPlan plan;
+  plan.every_s = options_.checkpoint_every_s;
+  plan.resume.assign(work.payload.begin(), work.payload.end());
+  // On the computing thread, between two steps: only hand the bytes over (the network thread
+  // sends them); a newer checkpoint replaces one not sent yet.
+  plan.write = [this, replica = replica_, job = job_, attempt = attempt_](std::vector<std::uint8_t> bytes,
+                                                                           const io::CheckpointSummary& summary) {
+    std::lock_guard lock(mutex_);
+    if (checkpoint_) ++checkpoints_replaced_;
+    checkpoint_ = OutgoingCheckpoint{replica, job, attempt, std::move(bytes), summary, Steady::now()};
+  };
+  compute_ = std::thread([this, work, plan = std::move(plan)]() mutable {
     Finished f;
     try {
-      f = compute(work, options_.threads, options_.limits, cancel_, strain_, strain_max_, steps_);
+      f = compute(work, options_.threads, options_.limits, cancel_, strain_, strain_max_, steps_, std::move(plan));
     } catch (const std::exception& e) {  // a WORK message without its fields
       f.replica = work.body.value("replica", 0LL);
       f.body = {{"replica", f.replica}, {"kind", "spec"}, {"error", std::string("bad WORK message: ") + e.what()}};
@@ -153,6 +224,10 @@ void Worker::collect(bool stopping) {
   }
   if (!f) return;
   compute_.join();
+  {
+    std::lock_guard lock(mutex_);
+    checkpoint_.reset();  // of a replica that has ended: of no more use
+  }
   busy_ = false;
   breach_.clear();
   ::malloc_trim(0);  // give the replica's memory back: the next one's budget counts from here
@@ -172,6 +247,37 @@ void Worker::collect(bool stopping) {
   pending_ = std::move(f);
   send(pending_->ok ? Command::Result : Command::Failed, std::to_string(pending_->job), pending_->body);
   if (!stopping) send(Command::Ready, {}, hello());
+}
+
+void Worker::send_checkpoint() {
+  std::optional<OutgoingCheckpoint> c;
+  long long replaced = 0;
+  {
+    std::lock_guard lock(mutex_);
+    c.swap(checkpoint_);
+    replaced = checkpoints_replaced_;
+    checkpoints_replaced_ = 0;
+  }
+  if (!c || !busy_ || c->replica != replica_) return;
+  const io::CheckpointSummary& s = c->summary;
+  if (c->bytes.size() > options_.max_checkpoint_bytes) {
+    spdlog::warn("replica {}: checkpoint at step {} not sent: {} bytes, above the limit of {} "
+                 "(powdem-worker --max-checkpoint-bytes)", c->replica, s.step, c->bytes.size(),
+                 options_.max_checkpoint_bytes);
+    return;
+  }
+  json body = hello();
+  body.update({{"replica", c->replica}, {"attempt", c->attempt}, {"test", s.test},
+               {"spec_hash", std::to_string(s.spec_hash)}, {"step", s.step}, {"strain", s.strain},
+               {"strain_max", s.strain_max}, {"bytes", c->bytes.size()}});
+  proto::Envelope e{Command::Checkpoint, std::to_string(c->job), std::move(body)};
+  e.payload.assign(c->bytes.begin(), c->bytes.end());
+  const auto t0 = Steady::now();
+  const bool sent = proto::try_send(*socket_, e);
+  spdlog::info("replica {}: checkpoint at step {} ({} bytes) {} the coordinator ({:.1f} ms after it was taken, "
+               "{:.1f} ms to queue){}", c->replica, s.step, c->bytes.size(), sent ? "sent to" : "not sent: no coordinator for",
+               1e3 * std::chrono::duration<double>(t0 - c->taken).count(), 1e3 * seconds_since(t0),
+               replaced > 0 ? " (" + std::to_string(replaced) + " older ones replaced before sending)" : "");
 }
 
 void Worker::watch_budget() {
@@ -239,6 +345,12 @@ void Worker::on_message(const proto::Envelope& e, bool stopping) {
       }
       break;
     case Command::Reply:
+      if (e.body.contains("checkpoint")) {
+        if (!e.body.value("stored", false))
+          spdlog::warn("replica {}: the coordinator did not keep the checkpoint at step {} (see its log)",
+                       e.body["checkpoint"].dump(), e.body.value("step", 0LL));
+        break;
+      }
       if (pending_ && e.body.value("ack", -1LL) == pending_->replica) {
         if (!e.body.value("stored", true))
           spdlog::warn("replica {}: the coordinator did not store it (duplicate, cancelled, or the lease was lost)",
@@ -263,6 +375,9 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
   const auto& L = options_.limits;
   spdlog::info("budget per replica: {} s wall time, {} resident; sample files: {}", L.max_seconds,
                L.max_bytes > 0 ? io::format_bytes(L.max_bytes) : "no limit", L.sample_dir.empty() ? "refused" : "from " + L.sample_dir);
+  spdlog::info("checkpoints to the coordinator: {} unless the job says (checkpoint_every_seconds), at most {}",
+               options_.checkpoint_every_s > 0 ? "every " + std::to_string(options_.checkpoint_every_s) + " s" : "none",
+               io::format_bytes(double(options_.max_checkpoint_bytes)));
   bool heard = false;
   auto last_heard = Steady::now(), last_sent = Steady::now(), last_progress = Steady::now();
   double backoff = options_.heartbeat_s;
@@ -295,6 +410,7 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
         spdlog::warn("dropped a bad {} message: {}", proto::command_name(e->command), proto::valid_utf8(err.what()));
       }
     }
+    send_checkpoint();
     collect(stopping);
     if (!options_.argv.empty()) watch_budget();
     const json current = busy_ ? json(replica_) : json(nullptr);

@@ -12,7 +12,9 @@
 #include <nlohmann/json.hpp>
 #include <zmq.hpp>
 #include "powdem/proto/envelope.hpp"
+#include "powdem/proto/limits.hpp"
 #include "powdem/proto/security.hpp"
+#include "powdem/io/replica.hpp"
 #include "limits.hpp"
 
 namespace powdem::worker {
@@ -29,9 +31,23 @@ struct WorkerOptions {
   std::optional<proto::KeyPair> key;  // own CURVE key pair
   std::string server_key;             // the coordinator's public key
   ReplicaLimits limits;               // budgets per replica, the sample folder
+  // Checkpoints (docs/SERVICE.md, Checkpoints): the wall time between two, s, for a job
+  // whose spec has no checkpoint_every_seconds (0: none), and the largest one sent.
+  double checkpoint_every_s = 600.0;
+  std::size_t max_checkpoint_bytes = proto::kMaxCheckpointBytes;
   // How to start this worker again (argv): after a budget breach in a stage the replica
   // cannot be interrupted in, the worker reports it and replaces itself (execv).
   std::vector<std::string> argv;
+};
+
+// A checkpoint the compute thread hands to the network thread, which sends it (the latest
+// only: a newer one replaces one not yet sent).
+struct OutgoingCheckpoint {
+  long long replica = 0, job = 0;
+  int attempt = 0;
+  std::vector<std::uint8_t> bytes;
+  io::CheckpointSummary summary;
+  Steady::time_point taken{};
 };
 
 // What the compute thread hands back.
@@ -55,6 +71,7 @@ class Worker {
   void on_message(const proto::Envelope& envelope, bool stopping);
   void start(const proto::Envelope& work);
   void collect(bool stopping);  // the compute thread's outcome, if it is done
+  void send_checkpoint();       // the compute thread's latest checkpoint, if there is one
   nlohmann::json hello() const;
 
   WorkerOptions options_;
@@ -72,6 +89,9 @@ class Worker {
   long long replica_ = 0, job_ = 0;
   std::mutex mutex_;
   std::optional<Finished> finished_;  // guarded by mutex_
+  std::optional<OutgoingCheckpoint> checkpoint_;  // guarded by mutex_
+  long long checkpoints_replaced_ = 0;            // guarded by mutex_: newer ones came before it was sent
+  int attempt_ = 0;
   std::optional<Finished> pending_;   // sent, not yet acknowledged
   int done_count_ = 0;
   // The network thread's watch over the budgets (watch_budget): the breach it saw first,

@@ -11,7 +11,7 @@ namespace {
 bool known(std::uint8_t c) {
   switch (static_cast<Command>(c)) {
     case Command::Ready: case Command::Heartbeat: case Command::Progress: case Command::Result:
-    case Command::Failed: case Command::Disconnect: case Command::Work: case Command::Cancel:
+    case Command::Failed: case Command::Disconnect: case Command::Checkpoint: case Command::Work: case Command::Cancel:
     case Command::Request: case Command::Reply: case Command::Error:
       return true;
   }
@@ -55,13 +55,17 @@ void append_hex(std::string& out, unsigned char c) {
 bool send_prepared(zmq::socket_t& socket, const std::string* peer, const Envelope& e, bool nonblocking = false) {
   const std::string body = encode_body(e.body);  // may allocate or fail: before any send
   const std::uint8_t command = static_cast<std::uint8_t>(e.command);
-  std::array<zmq::const_buffer, 5> frames;
+  const bool payload = !e.payload.empty() || needs_payload(e.command);
+  if (payload && !takes_payload(e.command))
+    throw ProtocolError(std::string(command_name(e.command)) + " carries no bytes frame");
+  std::array<zmq::const_buffer, 6> frames;
   std::size_t n = 0;
   if (peer) frames[n++] = zmq::buffer(*peer);
   frames[n++] = zmq::buffer(kProtocol);
   frames[n++] = zmq::buffer(&command, 1);
   frames[n++] = zmq::buffer(e.job);
   frames[n++] = zmq::buffer(body);
+  if (payload) frames[n++] = zmq::buffer(e.payload);
   for (std::size_t i = 0; i < n; ++i) {
     zmq::send_flags flags = i + 1 < n ? zmq::send_flags::sndmore : zmq::send_flags::none;
     if (i == 0 && nonblocking) flags = flags | zmq::send_flags::dontwait;
@@ -143,6 +147,7 @@ std::string_view command_name(Command command) {
     case Command::Result: return "RESULT";
     case Command::Failed: return "FAILED";
     case Command::Disconnect: return "DISCONNECT";
+    case Command::Checkpoint: return "CHECKPOINT";
     case Command::Work: return "WORK";
     case Command::Cancel: return "CANCEL";
     case Command::Request: return "REQUEST";
@@ -152,9 +157,14 @@ std::string_view command_name(Command command) {
   return "UNKNOWN";
 }
 
+bool takes_payload(Command command) { return command == Command::Checkpoint || command == Command::Work; }
+bool needs_payload(Command command) { return command == Command::Checkpoint; }
+
 Envelope decode(const std::vector<zmq::message_t>& frames, std::size_t first) {
   const std::size_t count = frames.size() > first ? frames.size() - first : 0;
-  if (count != 4)
+  // Four frames; a fifth (bytes) only for the commands that carry one (checked below, once
+  // the command is known).
+  if (count != 4 && count != 5)
     throw ProtocolError("expected 4 frames (tag, command, job, body), got " + std::to_string(count));
   if (frames[first].to_string_view() != kProtocol)
     throw ProtocolError("unknown protocol tag '" + printable(frames[first].to_string_view(), 32) + "' (expected " +
@@ -166,10 +176,16 @@ Envelope decode(const std::vector<zmq::message_t>& frames, std::size_t first) {
   if (!known(byte)) throw ProtocolError("unknown command frame: " + printable({command.data<char>(), 1}, 1));
   Envelope e;
   e.command = static_cast<Command>(byte);
+  if (count == 5 && !takes_payload(e.command))
+    throw ProtocolError("expected 4 frames (tag, command, job, body) for " + std::string(command_name(e.command)) +
+                        ", got 5");
+  if (count == 4 && needs_payload(e.command))
+    throw ProtocolError(std::string(command_name(e.command)) + " without its bytes frame (5 frames expected, got 4)");
   check_job(frames[first + 2].to_string_view());
   e.job = frames[first + 2].to_string();
   e.body = parse_body(frames[first + 3].to_string_view());
   if (!e.body.is_object()) throw ProtocolError("JSON body must be an object");
+  if (count == 5) e.payload = frames[first + 4].to_string();
   return e;
 }
 

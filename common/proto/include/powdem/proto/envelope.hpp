@@ -1,6 +1,7 @@
 #pragma once
 // The wire: one envelope type over multipart ZeroMQ messages. Nothing else touches frames.
 //   [protocol tag "POWDEM1"] [command: 1 byte] [job id: decimal text, "" if none] [JSON body]
+//   [bytes: only CHECKPOINT (always) and WORK (when it carries a checkpoint to resume from)]
 // A ROUTER sees one more frame in front: the peer's routing id. Clients and workers both
 // talk to the coordinator through DEALER sockets (Majordomo style: one socket, one loop).
 // Receiving: whatever a peer sends (random bytes, ill-formed UTF-8, 1e99999, any number of
@@ -31,8 +32,9 @@ enum class Command : std::uint8_t {
   Result = 0x04,      // body: replica, result, curve_csv
   Failed = 0x05,      // body: replica, error, kind ("spec"|"run"|"cancelled")
   Disconnect = 0x06,  // both ways: the peer is going away
+  Checkpoint = 0x07,  // body: replica, attempt, summary (test, spec_hash, step, ...); bytes frame
   // coordinator -> worker
-  Work = 0x10,        // body: replica, index, seed, attempt, spec
+  Work = 0x10,        // body: replica, index, seed, attempt, spec[, checkpoint]; [bytes frame]
   Cancel = 0x11,      // body: replica; stop computing it
   // client <-> coordinator
   Request = 0x20,     // body: op and its arguments
@@ -43,10 +45,20 @@ enum class Command : std::uint8_t {
 std::string_view command_name(Command command);
 
 struct Envelope {
+  Envelope() = default;
+  Envelope(Command c, std::string j = {}, nlohmann::json b = nlohmann::json::object(), std::string bytes = {})
+      : command(c), job(std::move(j)), body(std::move(b)), payload(std::move(bytes)) {}
   Command command = Command::Heartbeat;
   std::string job;  // job id in decimal, "" when the message is not about one job
   nlohmann::json body = nlohmann::json::object();
+  // The fifth frame, raw bytes (a replica checkpoint, docs/FORMATS.md "Checkpoints"): always
+  // there for CHECKPOINT, there for WORK when it carries one; empty (and absent) otherwise.
+  std::string payload;
 };
+
+// Whether `command` may carry a bytes frame (takes_payload) and must (needs_payload).
+bool takes_payload(Command command);
+bool needs_payload(Command command);
 
 struct ProtocolError : std::runtime_error {
   using std::runtime_error::runtime_error;

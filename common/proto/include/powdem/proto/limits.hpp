@@ -13,6 +13,14 @@ namespace powdem::proto {
 inline constexpr std::size_t kMaxSpecKeyBytes = 128;      // no schema key is longer than 40
 inline constexpr std::size_t kMaxSpecStringBytes = 4096;  // a path (sample_file) fits PATH_MAX
 
+// The bytes frame of a CHECKPOINT (and of a WORK that carries one back), by default: a
+// checkpoint is about 150 bytes per particle plus 25-65 per pair (docs/FORMATS.md,
+// "Checkpoints"), ~18 MB for a 50000-particle compaction, so this leaves room for the schema's
+// largest samples. Both daemons take --max-checkpoint-bytes; a worker does not send a larger
+// one and the coordinator refuses one, each with a log line. Only this frame is so large: the
+// JSON body of every message stays what it was.
+inline constexpr std::size_t kMaxCheckpointBytes = std::size_t(256) << 20;  // 256 MiB
+
 // "" if every key and string of `value` is within the limits, else the first offender:
 // "/crush/KEY...: key of N bytes, at most 128" or "/sample/sample_file: string of N bytes,
 // at most 4096" (a long key is shown by its first 32 bytes, printable).
