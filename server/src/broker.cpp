@@ -166,6 +166,7 @@ void Broker::on_checkpoint(Worker& w, const std::string& peer, const proto::Enve
   const std::size_t size = e.payload.size();
   Outcome outcome = Outcome::Ignored;
   std::string why;
+  double stored_ms = 0;
   if (size == 0 || size > options_.max_checkpoint_bytes) {
     why = "refused: " + std::to_string(size) + " bytes, " +
           (size == 0 ? std::string("empty") : "above the limit of " + std::to_string(options_.max_checkpoint_bytes) +
@@ -174,14 +175,16 @@ void Broker::on_checkpoint(Worker& w, const std::string& peer, const proto::Enve
     why = "refused: a malformed summary (test, spec_hash, step)";
   } else {
     c.bytes = e.payload;
+    const auto t0 = std::chrono::steady_clock::now();
     outcome = store_.store_checkpoint(r, c, w.session, clock_());
+    stored_ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (outcome == Outcome::Refused) why = "ignored: that session does not hold the replica's lease";
     if (outcome == Outcome::Ignored) why = "ignored: the replica is " + store_.replica_state(r) + " (not active)";
     if (outcome == Outcome::Duplicate) why = "ignored: not later than the one kept";
   }
   if (outcome == Outcome::Stored)
-    spdlog::info("replica {}: checkpoint at step {} kept ({} bytes, strain {:.4g} of {:.4g}, from {})", r, c.step, size,
-                 c.strain, c.strain_max, w.name);
+    spdlog::info("replica {}: checkpoint at step {} kept ({} bytes, strain {:.4g} of {:.4g}, from {}; stored in {:.1f} ms)",
+                 r, c.step, size, c.strain, c.strain_max, w.name, stored_ms);
   else
     spdlog::warn("replica {}: checkpoint at step {} ({} bytes) from {} ({}) {}", r, c.step, size, w.name,
                  proto::printable(peer), why);

@@ -251,8 +251,8 @@ ScriptedWorker::ScriptedWorker(const std::string& endpoint, const std::string& n
   socket_.connect(endpoint);
 }
 
-void ScriptedWorker::send(proto::Command command, const std::string& job, json body) {
-  proto::send(socket_, {command, job, std::move(body)});
+void ScriptedWorker::send(proto::Command command, const std::string& job, json body, std::string payload) {
+  proto::send(socket_, {command, job, std::move(body), std::move(payload)});
 }
 
 std::optional<proto::Envelope> ScriptedWorker::expect(proto::Command command, double timeout_s) {

@@ -99,7 +99,8 @@ class ScriptedWorker {
  public:
   ScriptedWorker(const std::string& endpoint, const std::string& name, const proto::KeyPair* key = nullptr,
                  const std::string& server_key = {});
-  void send(proto::Command command, const std::string& job = {}, nlohmann::json body = nlohmann::json::object());
+  void send(proto::Command command, const std::string& job = {}, nlohmann::json body = nlohmann::json::object(),
+            std::string payload = {});
   void ready() { send(proto::Command::Ready, {}, {{"name", name_}, {"host", "test"}, {"threads", 1}}); }
   // The next message that is not a HEARTBEAT (answering heartbeats meanwhile).
   std::optional<proto::Envelope> expect(proto::Command command, double timeout_s);

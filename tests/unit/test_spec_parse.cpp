@@ -291,4 +291,27 @@ TEST(SpecDefaults, TheDefaultCompactPresetIsTheStructDefaults) {
   EXPECT_EQ(io::compact_numerics_to_json(c), io::compact_numerics_to_json(scene::CompactNumerics{}));
   EXPECT_THROW(scene::apply_compact_preset(c, "turbo"), std::invalid_argument);
 }
+
+// The checkpoint interval is not physics (docs/SERVICE.md, Checkpoints): the spec hash a
+// checkpoint carries does not depend on it, so a job whose interval changed (or a worker
+// default used instead) resumes its checkpoints; seed and material still change it.
+TEST(SpecHash, IgnoresTheCheckpointIntervalNotThePhysics) {
+  for (const char* test : {"crush", "compact"}) {
+    SCOPED_TRACE(test);
+    json spec = {{"test", test}, {"bond_state", "agglomerate"}, {"diameter", 1e-7}, {"particles", 100},
+                 {"sample", {{"packing_particles", 4000}}}};
+    const auto hash = io::spec_hash(spec);
+    json with = spec;
+    with["checkpoint_every_seconds"] = 0.4;
+    io::check_job_spec(with);  // a valid field
+    EXPECT_EQ(io::spec_hash(with), hash);
+    with["checkpoint_every_seconds"] = 3600;
+    EXPECT_EQ(io::spec_hash(with), hash);
+    with["seed"] = 2;
+    EXPECT_NE(io::spec_hash(with), hash);
+    json other = spec;
+    other["material"] = {{"gamma", 0.5}};
+    EXPECT_NE(io::spec_hash(other), hash);
+  }
+}
 }  // namespace
