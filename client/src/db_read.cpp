@@ -219,7 +219,23 @@ json DbReader::results(long long job) {
     json r = s.row();
     row_of[r["id"].get<long long>()] = replicas.size();
     r.erase("id");
+    // Checkpoints (docs/SERVICE.md): filled below from the service tables, null in a database
+    // written before they existed; the coordinator's `results` has the same fields.
+    r["checkpoint_step"] = r["resumed_from_step"] = r["resume_refused"] = nullptr;
     replicas.push_back(std::move(r));
+  }
+  Statement t(db_, "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name IN ('checkpoints', 'resumes')");
+  if (t.step() && t.value(0).get<long long>() == 2) {
+    Statement c(db_,
+                "SELECT r.id, c.step AS checkpoint_step, m.resumed_from_step, m.refused AS resume_refused "
+                "FROM replicas r LEFT JOIN checkpoints c ON c.replica_id = r.id "
+                "LEFT JOIN resumes m ON m.replica_id = r.id AND m.attempt = r.attempts WHERE r.job_id = ?");
+    c.bind(1, job);
+    while (c.step()) {
+      const auto it = row_of.find(c.value(0).get<long long>());
+      if (it == row_of.end()) continue;
+      for (int k = 1; k < c.columns(); ++k) replicas[it->second][c.name(k)] = c.value(k);
+    }
   }
   if (!columns.empty()) {
     Statement h(db_, ("SELECT * FROM " + view + " WHERE job_id = ?").c_str());

@@ -173,55 +173,86 @@ TEST(CheckpointService, KilledCrushWorkerIsResumedByTheNextToTheSameCurve) {
   kill_and_resume(crush_spec(0.3), 0.3, "crush 500");
 }
 
-// A checkpoint the worker cannot resume from (here: bytes that are no checkpoint, as a
-// corrupt row or a foreign writer would leave) makes it run the replica from the beginning:
-// the result is the uninterrupted one, stored once, and the refusal is recorded.
-TEST(CheckpointService, CorruptCheckpointIsRefusedAndTheReplicaRunsFromScratchOnce) {
+// A real checkpoint of another spec (another seed): `powdem sim --checkpoint-every`, killed
+// once it has written one.
+std::string foreign_checkpoint(const TempDir& dir) {
+  json spec = small_spec(1, "donor");
+  spec["seed"] = 77;
+  spec["crush"] = {{"strain_max", 0.2}};
+  const std::string out = dir.file("donor");
+  Process sim({POWDEM_PATH, "sim", dir.write("donor.json", spec.dump()), "--out", out, "--threads", "1",
+               "--checkpoint-every", "0.05"},
+              dir.file("donor.log"), {{"POWDEM_CACHE", POWDEM_TEST_CACHE}, {"OMP_NUM_THREADS", "1"}});
+  const bool written = eventually([&] { return std::filesystem::exists(out + "/checkpoint.bin"); }, 60);
+  sim.signal(SIGKILL);
+  sim.wait(5);
+  EXPECT_TRUE(written) << read_file(dir.file("donor.log"));
+  return written ? read_file(out + "/checkpoint.bin") : std::string();
+}
+
+// A checkpoint the worker cannot resume from makes it run the replica from the beginning:
+// bytes that are no checkpoint (as a corrupt row would hold) for replica 0, a real checkpoint
+// of another spec (as a foreign writer would leave) for replica 1. Each result is the
+// uninterrupted one, stored once, and the refusal is recorded with the runner's reason.
+TEST(CheckpointService, CorruptOrForeignCheckpointIsRefusedAndTheReplicaRunsFromScratchOnce) {
   Pool pool;
-  json spec = small_spec(1, "corrupt checkpoint");
+  json spec = small_spec(2, "corrupt checkpoint");
   Reference ref(pool.dir, spec);
+  const std::string foreign = foreign_checkpoint(pool.dir);
+  ASSERT_GT(foreign.size(), 1000u);
   const long long job = pool.submit(spec);
   ASSERT_GT(job, 0);
   const std::string& db = pool.co.db;
-  // A scripted holder sends garbage as its checkpoint, then returns the replica.
+  // Scripted holders send them as their checkpoints, then return the replicas.
   {
-    ScriptedWorker ghost(pool.co.endpoint, "ghost");
-    ghost.ready();
-    const auto work = ghost.expect(Command::Work, 10);
-    ASSERT_TRUE(work);
-    const long long replica = work->body["replica"].get<long long>();
-    ghost.send(Command::Heartbeat, work->job, {{"replica", replica}});
-    ghost.send(Command::Checkpoint, work->job,
-               {{"replica", replica}, {"test", "crush"}, {"spec_hash", "12345"}, {"step", 700}, {"strain", 0.01},
-                {"strain_max", 0.05}},
-               "PDMCKPT1 this is not a checkpoint");
-    const auto reply = ghost.expect(Command::Reply, 5);
-    ASSERT_TRUE(reply);
-    EXPECT_EQ(reply->body.value("stored", false), true) << reply->body.dump();
-    EXPECT_EQ(query_int(db, "SELECT step FROM checkpoints"), 700);
-    ghost.send(Command::Disconnect, {}, {{"name", "ghost"}});
-    ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='queued'", 1, 10)) << pool.logs();
+    ScriptedWorker ghosts[] = {{pool.co.endpoint, "ghost0"}, {pool.co.endpoint, "ghost1"}};
+    for (int k = 0; k < 2; ++k) {
+      ScriptedWorker& ghost = ghosts[k];
+      ghost.ready();
+      const auto work = ghost.expect(Command::Work, 10);
+      ASSERT_TRUE(work);
+      EXPECT_EQ(work->body["index"], k);
+      const long long replica = work->body["replica"].get<long long>();
+      ghost.send(Command::Heartbeat, work->job, {{"replica", replica}});
+      ghost.send(Command::Checkpoint, work->job,
+                 {{"replica", replica}, {"test", "crush"}, {"spec_hash", "12345"}, {"step", 700 + k},
+                  {"strain", 0.01}, {"strain_max", 0.05}},
+                 k == 0 ? std::string("PDMCKPT1 this is not a checkpoint") : foreign);
+      const auto reply = ghost.expect(Command::Reply, 5);
+      ASSERT_TRUE(reply);
+      EXPECT_EQ(reply->body.value("stored", false), true) << reply->body.dump();
+    }
+    EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM checkpoints"), 2);
+    ghosts[0].send(Command::Disconnect, {}, {{"name", "ghost0"}});
+    ghosts[1].send(Command::Disconnect, {}, {{"name", "ghost1"}});
+    ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='queued'", 2, 10)) << pool.logs();
   }
   pool.add_worker("w");
   const Output w = pool.client({"wait", std::to_string(job), "--timeout", "120"});
   ASSERT_EQ(w.code, 0) << w.err << pool.logs();
   const json rows = json::parse(pool.client({"results", std::to_string(job), "--json"}).out);
-  ASSERT_EQ(rows.size(), 1u);
-  EXPECT_EQ(rows[0]["state"], "done");
-  EXPECT_EQ(rows[0]["attempts"], 1);  // the returned dispatch was not counted
-  EXPECT_TRUE(rows[0]["resumed_from_step"].is_null());
-  ASSERT_TRUE(rows[0]["resume_refused"].is_string()) << rows.dump();
-  EXPECT_NE(rows[0]["resume_refused"].get<std::string>().find("checkpoint"), std::string::npos) << rows.dump();
+  ASSERT_EQ(rows.size(), 2u);
+  const char* reasons[] = {"checkpoint", "checkpoint of another spec"};
+  for (int k = 0; k < 2; ++k) {
+    SCOPED_TRACE(k);
+    EXPECT_EQ(rows[k]["state"], "done");
+    EXPECT_EQ(rows[k]["attempts"], 1);  // the returned dispatch was not counted
+    EXPECT_TRUE(rows[k]["resumed_from_step"].is_null());
+    ASSERT_TRUE(rows[k]["resume_refused"].is_string()) << rows.dump();
+    EXPECT_NE(rows[k]["resume_refused"].get<std::string>().find(reasons[k]), std::string::npos) << rows.dump();
+  }
   EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM checkpoints"), 0);
-  EXPECT_EQ(query_int(db, "SELECT offered_step FROM resumes"), 700);
-  EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM resumes WHERE refused IS NOT NULL AND resumed_from_step IS NULL"), 1);
-  EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM curves"), 1);
-  EXPECT_EQ(query_int(db, "SELECT replicas_done FROM workers WHERE name='w'"), 1);
+  EXPECT_EQ(query_int(db, "SELECT SUM(offered_step) FROM resumes"), 700 + 701);
+  EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM resumes WHERE refused IS NOT NULL AND resumed_from_step IS NULL"), 2);
+  EXPECT_EQ(query_int(db, "SELECT COUNT(*) FROM curves"), 2);
+  EXPECT_EQ(query_int(db, "SELECT replicas_done FROM workers WHERE name='w'"), 2);
   EXPECT_EQ(query_text(db, "SELECT state FROM jobs"), "done");
   EXPECT_NE(read_file(pool.dir.file("w.log")).find("running it from the beginning"), std::string::npos);
+  // Replica 0 as `powdem sim` runs it without any checkpoint.
   ASSERT_TRUE(ref.finish(120)) << read_file(pool.dir.file("reference.log"));
-  EXPECT_EQ(query_text(db, "SELECT csv FROM curves"), ref.curve());
-  EXPECT_EQ(without_timings(json::parse(query_text(db, "SELECT result FROM replicas"))).dump(),
+  const std::string where = " FROM replicas r JOIN curves c ON c.replica_id = r.id WHERE r.idx = 0";
+  EXPECT_EQ(query_text(db, "SELECT c.csv" + where), ref.curve());
+  EXPECT_EQ(without_timings(json::parse(query_text(db, "SELECT r.result" + where))).dump(),
             without_timings(ref.result()).dump());
 }
 
