@@ -174,9 +174,8 @@ void Broker::on_checkpoint(Worker& w, const std::string& peer, const proto::Enve
   } else if (c.step < 0 || c.test.empty() || c.test.size() > 64 || c.spec_hash.empty() || c.spec_hash.size() > 32) {
     why = "refused: a malformed summary (test, spec_hash, step)";
   } else {
-    c.bytes = e.payload;
     const auto t0 = std::chrono::steady_clock::now();
-    outcome = store_.store_checkpoint(r, c, w.session, clock_());
+    outcome = store_.store_checkpoint(r, c, e.payload, w.session, clock_());
     stored_ms = 1e3 * std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (outcome == Outcome::Refused) why = "ignored: that session does not hold the replica's lease";
     if (outcome == Outcome::Ignored) why = "ignored: the replica is " + store_.replica_state(r) + " (not active)";

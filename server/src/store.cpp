@@ -222,7 +222,8 @@ std::optional<StoredCheckpoint> Store::checkpoint(long long replica) {
   return c;
 }
 
-Outcome Store::store_checkpoint(long long replica, const StoredCheckpoint& c, const std::string& session, double now) {
+Outcome Store::store_checkpoint(long long replica, const StoredCheckpoint& c, std::string_view bytes,
+                                const std::string& session, double now) {
   Transaction t(db_);
   const std::string state = replica_state(replica);
   if (state != "queued" && state != "running") return Outcome::Ignored;
@@ -237,7 +238,7 @@ Outcome Store::store_checkpoint(long long replica, const StoredCheckpoint& c, co
               "strain_max, size, received_at, bytes) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12)")
       .bind(1, replica).bind(2, a.integer(1)).bind(3, session).bind(4, a.integer(0)).bind(5, c.test)
       .bind(6, c.spec_hash).bind(7, c.step).bind(8, c.strain).bind(9, c.strain_max)
-      .bind(10, static_cast<long long>(c.bytes.size())).bind(11, now).bind_blob(12, c.bytes)
+      .bind(10, static_cast<long long>(bytes.size())).bind(11, now).bind_blob(12, bytes)
       .run();
   t.commit();
   return Outcome::Stored;

@@ -5,6 +5,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 #include <nlohmann/json.hpp>
 #include "sqlite.hpp"
@@ -87,8 +88,9 @@ class Store {
   // Keeps `checkpoint` as the replica's latest, in one transaction, only from the session
   // holding the lease (Refused otherwise), while the replica is queued or running (Ignored
   // otherwise) and when its step is later than the one kept (Duplicate otherwise).
-  Outcome store_checkpoint(long long replica, const StoredCheckpoint& checkpoint, const std::string& session,
-                           double now);
+  // `bytes` are the checkpoint's (checkpoint.bytes is not read: no copy of megabytes).
+  Outcome store_checkpoint(long long replica, const StoredCheckpoint& checkpoint, std::string_view bytes,
+                           const std::string& session, double now);
   std::optional<StoredCheckpoint> checkpoint(long long replica);
   // The holder went away: requeue, or fail for good. A loss counts as an attempt only when the
   // holder had confirmed the replica and then went silent or restarted (`graceful` false):

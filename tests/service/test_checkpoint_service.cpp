@@ -351,6 +351,44 @@ TEST(CheckpointService, StaleCheckpointFromALostLeaseIsIgnoredAndTheRowGoesWithT
   EXPECT_NE(log.find("ignored: the replica is done"), std::string::npos) << log;
 }
 
+// A checkpoint of the size of a 50000-particle compaction's (~18 MB; 24 MB here) goes through:
+// kept in the database, and sent back whole with the replica's next dispatch.
+TEST(CheckpointService, ALargeCheckpointIsKeptAndSentBackWhole) {
+  TempDir dir;
+  Coordinator co(dir, {"--heartbeat-ms", "100", "--liveness", "3"});
+  ASSERT_TRUE(wait_ready(co.endpoint, 10));
+  RawClient client(co.endpoint);
+  ASSERT_TRUE(client.request({{"op", "submit"}, {"spec", small_spec(1)}}));
+  std::string bytes(24u << 20, '\0');
+  for (std::size_t i = 0; i < bytes.size(); ++i) bytes[i] = static_cast<char>((i * 2654435761u) >> 13);
+  ScriptedWorker a(co.endpoint, "a");
+  a.ready();
+  const auto work = a.expect(Command::Work, 5);
+  ASSERT_TRUE(work);
+  a.send(Command::Heartbeat, work->job, {{"replica", work->body["replica"]}});
+  const auto t0 = std::chrono::steady_clock::now();
+  a.send(Command::Checkpoint, work->job,
+         {{"replica", work->body["replica"]}, {"test", "crush"}, {"spec_hash", "7"}, {"step", 123}}, bytes);
+  const auto reply = a.expect(Command::Reply, 30);
+  const double kept_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(reply && reply->body.value("stored", false)) << read_file(co.log);
+  EXPECT_EQ(query_int(co.db, "SELECT length(bytes) FROM checkpoints"), static_cast<long long>(bytes.size()));
+  // a falls silent; b gets the replica with the bytes.
+  ScriptedWorker b(co.endpoint, "b");
+  b.ready();
+  const auto t1 = std::chrono::steady_clock::now();
+  const auto again = b.expect(Command::Work, 30);
+  const double back_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+  ASSERT_TRUE(again);
+  EXPECT_EQ(again->body["checkpoint"]["step"], 123);
+  EXPECT_TRUE(again->payload == bytes) << again->payload.size();
+  const std::string log = read_file(co.log);
+  const auto at = log.find("; stored in ");
+  std::printf("[measured] a %zu-byte checkpoint: sent and kept (reply) in %.0f ms (the coordinator's transaction: %s); "
+              "dispatched back in %.0f ms (including the 0.3 s lease expiry)\n", bytes.size(), 1e3 * kept_s,
+              at == std::string::npos ? "?" : log.substr(at + 12, log.find(')', at) - at - 12).c_str(), 1e3 * back_s);
+}
+
 // Cancelling a job deletes its replicas' checkpoints in the same transaction.
 TEST(CheckpointService, CancelDeletesTheCheckpoints) {
   TempDir dir;
