@@ -203,7 +203,9 @@ void Worker::start(const proto::Envelope& work) {
     if (checkpoint_) ++checkpoints_replaced_;
     checkpoint_ = OutgoingCheckpoint{replica, job, attempt, std::move(bytes), summary, Steady::now()};
   };
-  compute_ = std::thread([this, work, plan = std::move(plan)]() mutable {
+  // The thread's copy of WORK without its bytes frame (plan.resume holds them).
+  compute_ = std::thread([this, work = proto::Envelope(work.command, work.job, work.body),
+                          plan = std::move(plan)]() mutable {
     Finished f;
     try {
       f = compute(work, options_.threads, options_.limits, cancel_, strain_, strain_max_, steps_, std::move(plan));
