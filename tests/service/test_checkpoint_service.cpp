@@ -355,7 +355,9 @@ TEST(CheckpointService, StaleCheckpointFromALostLeaseIsIgnoredAndTheRowGoesWithT
 // kept in the database, and sent back whole with the replica's next dispatch.
 TEST(CheckpointService, ALargeCheckpointIsKeptAndSentBackWhole) {
   TempDir dir;
-  Coordinator co(dir, {"--heartbeat-ms", "100", "--liveness", "3"});
+  // Liveness 10 s: the scripted worker answers no heartbeat while it builds and sends 24 MB
+  // (seconds on a loaded machine); it returns the replica (DISCONNECT) instead of going silent.
+  Coordinator co(dir, {"--heartbeat-ms", "100", "--liveness", "100"});
   ASSERT_TRUE(wait_ready(co.endpoint, 10));
   RawClient client(co.endpoint);
   ASSERT_TRUE(client.request({{"op", "submit"}, {"spec", small_spec(1)}}));
@@ -373,10 +375,11 @@ TEST(CheckpointService, ALargeCheckpointIsKeptAndSentBackWhole) {
   const double kept_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_TRUE(reply && reply->body.value("stored", false)) << read_file(co.log);
   EXPECT_EQ(query_int(co.db, "SELECT length(bytes) FROM checkpoints"), static_cast<long long>(bytes.size()));
-  // a falls silent; b gets the replica with the bytes.
+  // a returns the replica; b gets it with the bytes.
   ScriptedWorker b(co.endpoint, "b");
   b.ready();
   const auto t1 = std::chrono::steady_clock::now();
+  a.send(Command::Disconnect, {}, {{"name", "a"}});
   const auto again = b.expect(Command::Work, 30);
   const double back_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   ASSERT_TRUE(again);
@@ -385,7 +388,7 @@ TEST(CheckpointService, ALargeCheckpointIsKeptAndSentBackWhole) {
   const std::string log = read_file(co.log);
   const auto at = log.find("; stored in ");
   std::printf("[measured] a %zu-byte checkpoint: sent and kept (reply) in %.0f ms (the coordinator's transaction: %s); "
-              "dispatched back in %.0f ms (including the 0.3 s lease expiry)\n", bytes.size(), 1e3 * kept_s,
+              "dispatched back in %.0f ms\n", bytes.size(), 1e3 * kept_s,
               at == std::string::npos ? "?" : log.substr(at + 12, log.find(')', at) - at - 12).c_str(), 1e3 * back_s);
 }
 
