@@ -411,6 +411,36 @@ TEST(CheckpointService, CancelDeletesTheCheckpoints) {
   EXPECT_EQ(query_int(co.db, "SELECT COUNT(*) FROM checkpoints"), 0);
 }
 
+// A coordinator killed with SIGKILL keeps the checkpoint (it is in the database): after the
+// restart the requeued replica goes out with it.
+TEST(CheckpointService, ACoordinatorRestartKeepsTheCheckpoint) {
+  TempDir dir;
+  Coordinator co(dir, {"--heartbeat-ms", "100", "--liveness", "3"});
+  ASSERT_TRUE(wait_ready(co.endpoint, 10));
+  {
+    RawClient client(co.endpoint);
+    ASSERT_TRUE(client.request({{"op", "submit"}, {"spec", small_spec(1)}}));
+    ScriptedWorker a(co.endpoint, "a");
+    a.ready();
+    const auto work = a.expect(Command::Work, 5);
+    ASSERT_TRUE(work);
+    a.send(Command::Checkpoint, work->job,
+           {{"replica", work->body["replica"]}, {"test", "crush"}, {"spec_hash", "5"}, {"step", 77}},
+           "the state at step 77");
+    const auto reply = a.expect(Command::Reply, 5);
+    ASSERT_TRUE(reply && reply->body.value("stored", false));
+  }
+  co.kill9();
+  co.start();
+  ASSERT_TRUE(wait_ready(co.endpoint, 10)) << read_file(co.log);
+  ScriptedWorker b(co.endpoint, "b");
+  b.ready();
+  const auto work = b.expect(Command::Work, 10);
+  ASSERT_TRUE(work) << read_file(co.log);
+  EXPECT_EQ(work->body["checkpoint"]["step"], 77);
+  EXPECT_EQ(work->payload, "the state at step 77");
+}
+
 // The job's interval is validated as every field: a number > 0 (seconds), named in the error,
 // at the client and at the coordinator; a valid one is stored with the spec.
 TEST(CheckpointService, TheIntervalFieldIsValidatedNamingIt) {
