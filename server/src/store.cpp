@@ -320,16 +320,17 @@ Outcome Store::store_result(long long replica, const json& result, const std::st
   record_resume(replica, resume, now);
   // Only the common core goes into columns; the test's block stays in the result JSON,
   // where its view (<test>_replicas) finds it.
-  const auto wall = result.contains("wall_seconds") && result["wall_seconds"].is_number()
-                        ? std::optional<double>(result["wall_seconds"].get<double>())
-                        : std::nullopt;
+  // NULL without wall_seconds (a double and a flag rather than std::optional<double>: GCC 12
+  // warns of an optional's payload "maybe uninitialized" once this function is inlined).
+  const bool has_wall = result.contains("wall_seconds") && result["wall_seconds"].is_number();
+  const double wall_seconds = has_wall ? result["wall_seconds"].get<double>() : 0.0;
   db_.prepare(
          "UPDATE replicas SET state='done', worker=?2, finished_at=?3, seed=?4, wall_time=?5, result=?6, "
          "error=NULL, lease_expires=NULL WHERE id=?1")
       .bind(1, replica).bind(2, worker).bind(3, now)
       .bind(4, result.contains("seed") ? std::optional<long long>(static_cast<long long>(result["seed"].get<std::uint64_t>()))
                                        : std::nullopt)
-      .bind(5, wall)
+      .bind(5, has_wall ? std::optional<double>(wall_seconds) : std::nullopt)
       .bind(6, result.dump())
       .run();
   db_.prepare("INSERT INTO curves(replica_id, csv) VALUES (?1, ?2)").bind(1, replica).bind(2, curve_csv).run();

@@ -159,6 +159,7 @@ json Worker::hello() const {
 }
 
 void Worker::connect() {
+  checkpoint_in_flight_ = false;  // whatever was queued on the old socket is gone with it
   socket_.emplace(context_, zmq::socket_type::dealer);
   socket_->set(zmq::sockopt::linger, 0);
   socket_->set(zmq::sockopt::routing_id, options_.name);
@@ -252,6 +253,9 @@ void Worker::collect(bool stopping) {
 }
 
 void Worker::send_checkpoint() {
+  // The previous one unanswered: wait (its answer normally comes within milliseconds).
+  if (checkpoint_in_flight_ && seconds_since(checkpoint_sent_at_) < std::max(5.0, 5 * options_.heartbeat_s)) return;
+  checkpoint_in_flight_ = false;
   std::optional<OutgoingCheckpoint> c;
   long long replaced = 0;
   {
@@ -276,6 +280,8 @@ void Worker::send_checkpoint() {
   e.payload.assign(c->bytes.begin(), c->bytes.end());
   const auto t0 = Steady::now();
   const bool sent = proto::try_send(*socket_, e);
+  checkpoint_in_flight_ = sent;
+  checkpoint_sent_at_ = Steady::now();
   spdlog::info("replica {}: checkpoint at step {} ({} bytes) {} the coordinator ({:.1f} ms after it was taken, "
                "{:.1f} ms to queue){}", c->replica, s.step, c->bytes.size(), sent ? "sent to" : "not sent: no coordinator for",
                1e3 * std::chrono::duration<double>(t0 - c->taken).count(), 1e3 * seconds_since(t0),
@@ -348,6 +354,7 @@ void Worker::on_message(const proto::Envelope& e, bool stopping) {
       break;
     case Command::Reply:
       if (e.body.contains("checkpoint")) {
+        checkpoint_in_flight_ = false;
         if (!e.body.value("stored", false))
           spdlog::warn("replica {}: the coordinator did not keep the checkpoint at step {} (see its log)",
                        e.body["checkpoint"].dump(), e.body.value("step", 0LL));

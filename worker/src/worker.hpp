@@ -91,6 +91,11 @@ class Worker {
   std::optional<Finished> finished_;  // guarded by mutex_
   std::optional<OutgoingCheckpoint> checkpoint_;  // guarded by mutex_
   long long checkpoints_replaced_ = 0;            // guarded by mutex_: newer ones came before it was sent
+  // One checkpoint on the wire at a time: the next waits for the coordinator's answer (or a
+  // timeout, or a new socket), so a stalled coordinator never has megabytes queued for it
+  // beyond one checkpoint; meanwhile newer ones replace the one waiting.
+  bool checkpoint_in_flight_ = false;
+  Steady::time_point checkpoint_sent_at_{};
   int attempt_ = 0;
   std::optional<Finished> pending_;   // sent, not yet acknowledged
   int done_count_ = 0;
