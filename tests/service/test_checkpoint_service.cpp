@@ -79,14 +79,17 @@ void kill_and_resume(const json& spec, double every, const char* what) {
     seen.poll(db);
     return seen.steps.size() >= 3 && seen.steps.back() > 0;
   }, 120)) << pool.logs();
-  // Killed half an interval after the next checkpoint reached the coordinator, so that
-  // something is lost (and no newer checkpoint can have been taken meanwhile).
+  // Killed once the next checkpoint has reached the coordinator and the worker's progress
+  // reports (every heartbeat, 200 ms here) have gone past it, so that something is lost.
   const std::size_t n = seen.steps.size();
   ASSERT_TRUE(eventually([&] {
     seen.poll(db);
     return seen.steps.size() > n;
   }, 60)) << pool.logs();
-  std::this_thread::sleep_for(std::chrono::duration<double>(0.5 * every));
+  EXPECT_TRUE(eventually([&] {
+    seen.poll(db);
+    return worker_steps(pool, "w1") > seen.steps.back() + 100;
+  }, 10)) << "no progress report past the checkpoint";
   // The step the worker had reached: its last PROGRESS before the kill (the coordinator's
   // view, at most a heartbeat and 100 steps old), read just after the kill.
   w1.signal(SIGKILL);
@@ -120,12 +123,13 @@ void kill_and_resume(const json& spec, double every, const char* what) {
             std::string::npos);
 
   // Lost: the steps between the checkpoint held and the kill, less than one interval's steps
-  // (plus the 100-step resolution of the progress reports).
-  EXPECT_GE(reached, held) << pool.logs();
+  // (plus the 100-step resolution of the progress reports). `reached` is the last progress
+  // report, which may predate a checkpoint taken just before the kill (then nothing is lost
+  // that the reports can show).
   const long long lost = std::max(0LL, reached - held);
   std::printf("[measured] %s: checkpoints every %.2f s at steps", what, every);
   for (const long long s : seen.steps) std::printf(" %lld", s);
-  std::printf("; killed at step >= %lld, resumed from %lld (lost %lld steps, widest interval %lld steps); "
+  std::printf("; last progress report at step %lld, resumed from %lld (lost %lld steps, widest interval %lld steps); "
               "checkpoint %lld bytes; kill to result %.1f s\n",
               reached, held, lost, seen.widest(), size, resumed_after);
   EXPECT_LE(lost, seen.widest() + 100) << "more lost than an interval";
