@@ -346,13 +346,13 @@ void Broker::dispatch() {
     json body = {{"replica", next->replica}, {"index", next->index}, {"job_seed", next->spec.at("seed")},
                  {"attempt", next->attempt}, {"spec", next->spec}};
     proto::Envelope work{Command::Work, std::to_string(next->job), {}};
-    if (const auto& c = next->checkpoint) {
+    if (auto& c = next->checkpoint) {
       // The replica's latest checkpoint goes with it (bytes frame); the worker resumes from it.
       body["checkpoint"] = {{"test", c->test}, {"spec_hash", c->spec_hash}, {"step", c->step}, {"strain", c->strain},
                             {"strain_max", c->strain_max}, {"bytes", c->bytes.size()}, {"attempt", c->attempt}};
-      work.payload = c->bytes;
       spdlog::info("replica {} (job {} #{}) -> {} with its checkpoint at step {} ({} bytes, attempt {})",
                    next->replica, next->job, next->index, w.name, c->step, c->bytes.size(), c->attempt);
+      work.payload = std::move(c->bytes);
     } else {
       spdlog::debug("replica {} (job {} #{}) -> {}", next->replica, next->job, next->index, w.name);
     }
