@@ -4,7 +4,7 @@
 //
 //   powdem-bench --scene agglomerate|aggregate|repulsive --threads N --steps K
 //                [--sample FILE] [--export FILE] [--particles 5000] [--json]
-//                [--thread-policy adaptive|fixed] [--background-load]
+//                [--thread-policy adaptive|fixed] [--background-load] [--step-times FILE]
 //
 // --sample crushes the particles of an "x y z r" file (metres) instead of cutting one from
 // the cached packing, so the very same particles can be run in another code; --export
@@ -12,12 +12,16 @@
 // and friction switched off (Hertz only): the cost of the physics a scene does not enable.
 // --thread-policy fixed runs every step with exactly --threads threads (adaptive, the
 // engine's default, may use fewer when measured faster); --background-load starts a child
-// process that keeps one core busy during the timed steps (the shared-host case).
+// process that keeps one core busy during the timed steps (the shared-host case);
+// --step-times writes each timed step's wall time and thread count (how the adaptive policy
+// behaves step by step).
 #include <chrono>
 #include <csignal>
 #include <cstdio>
 #include <map>
 #include <string>
+#include <utility>
+#include <vector>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <CLI/CLI.hpp>
@@ -37,7 +41,7 @@ using namespace powdem;
 
 int main(int argc, char** argv) {
   CLI::App app{"powdem-bench: engine speed on the standard crushing scenes"};
-  std::string scene_name = "agglomerate", sample_file, export_file;
+  std::string scene_name = "agglomerate", sample_file, export_file, step_times_file;
   int threads = 1, particles = 5000, packing_particles = 20000;
   long long steps = 2000;
   bool as_json = false, background_load = false;
@@ -54,6 +58,7 @@ int main(int argc, char** argv) {
   app.add_option("--thread-policy", policy, "adaptive (engine default) or fixed")
       ->check(CLI::IsMember({"adaptive", "fixed"}))->capture_default_str();
   app.add_flag("--background-load", background_load, "a child process keeps one core busy while timing");
+  app.add_option("--step-times", step_times_file, "write 'step seconds threads' per timed step");
   CLI11_PARSE(app, argc, argv);
 
   omp_set_num_threads(threads);
@@ -104,6 +109,7 @@ int main(int argc, char** argv) {
   const long long rebuilds0 = sys.rebuild_count();
   double wall = 0.0;
   std::map<int, long long> threads_used;  // steps per thread count
+  std::vector<std::pair<double, int>> step_times;
   pid_t busy = -1;
   try {
     sys.run(50);  // warm-up: first neighbour build, caches
@@ -117,9 +123,21 @@ int main(int argc, char** argv) {
     }
     CALLGRIND_START_INSTRUMENTATION;
     const auto t0 = std::chrono::steady_clock::now();
-    for (long long k = 0; k < steps; ++k) {
-      sys.step();
-      ++threads_used[sys.threads_last_step()];
+    if (step_times_file.empty()) {
+      for (long long k = 0; k < steps; ++k) {
+        sys.step();
+        ++threads_used[sys.threads_last_step()];
+      }
+    } else {
+      step_times.reserve(std::size_t(steps));
+      auto t = t0;
+      for (long long k = 0; k < steps; ++k) {
+        sys.step();
+        const auto t1 = std::chrono::steady_clock::now();
+        step_times.emplace_back(std::chrono::duration<double>(t1 - t).count(), sys.threads_last_step());
+        t = t1;
+        ++threads_used[sys.threads_last_step()];
+      }
     }
     wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     CALLGRIND_STOP_INSTRUMENTATION;
@@ -129,6 +147,12 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (busy > 0) { kill(busy, SIGKILL); waitpid(busy, nullptr, 0); }
+  if (!step_times_file.empty()) {
+    std::FILE* f = std::fopen(step_times_file.c_str(), "w");
+    if (!f) { std::fprintf(stderr, "powdem-bench: cannot write %s\n", step_times_file.c_str()); return 1; }
+    for (std::size_t k = 0; k < step_times.size(); ++k) std::fprintf(f, "%zu %.9g %d\n", k, step_times[k].first, step_times[k].second);
+    std::fclose(f);
+  }
   nlohmann::json used = nlohmann::json::object();
   for (const auto& [t, n] : threads_used) used[std::to_string(t)] = n;
   int contacts = 0;

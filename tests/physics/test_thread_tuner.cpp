@@ -1,0 +1,183 @@
+// The adaptive thread count (ThreadTuner, common/dem/src/threads.hpp) fed with synthetic
+// step times: no clock is read, so every run below is deterministic. A "machine" gives the
+// time of a step from the thread count, the time since that count was taken (a thread
+// left idle spins in the OpenMP runtime for a while, and the scheduler takes a while to
+// move our remaining thread off a core another process uses) and the time since the start.
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include "threads.hpp"
+
+namespace {
+
+using powdem::dem::ThreadTuner;
+
+struct TunerRun {
+  std::map<int, long long> steps;   // per thread count
+  double wall = 0.0;                // sum of the step times
+  long long probes = 0;
+  double switched_to_at = -1.0;     // first time the tuner ran `watch` threads after `watch_after`
+};
+
+// cost(threads, seconds since the count changed, seconds since the start, step)
+using Cost = std::function<double(int, double, double, long long)>;
+
+// Deterministic noise: +-5 % (a 64-bit LCG, the same sequence for every run).
+struct Noise {
+  std::uint64_t s = 12345;
+  double operator()() {
+    s = s * 6364136223846793005ull + 1442695040888963407ull;
+    return 0.95 + 0.1 * double(s >> 11) / double(1ull << 53);
+  }
+};
+
+TunerRun drive(ThreadTuner& t, int max, long long steps, const Cost& cost, long long rebuild_every = 0,
+          double rebuild_seconds = 0.0, int watch = 0, double watch_after = 0.0) {
+  TunerRun run;
+  int last = -1;
+  double since = 0.0;
+  for (long long k = 0; k < steps; ++k) {
+    const int th = t.choose(max);
+    if (th != last) since = 0.0;
+    last = th;
+    const bool rebuilt = rebuild_every > 0 && k % rebuild_every == rebuild_every - 1;
+    const double sec = cost(th, since, run.wall, k) + (rebuilt ? rebuild_seconds : 0.0);
+    t.record(th, sec, rebuilt);
+    if (watch && th == watch && run.wall >= watch_after && run.switched_to_at < 0.0) run.switched_to_at = run.wall;
+    since += sec;
+    run.wall += sec;
+    ++run.steps[th];
+  }
+  run.probes = t.probes();
+  return run;
+}
+
+// Two threads 1.6x faster than one (the idle 2-core machine, 5000 particles).
+double idle(int th, Noise& n) { return (th >= 2 ? 0.6e-3 : 0.95e-3) * n(); }
+// One core kept busy by another process: two threads wait for it at every barrier; one
+// thread is as slow as two for the first 15 ms after the drop (until the idle thread sleeps
+// and ours moves to the free core), then runs at full speed.
+double loaded(int th, double since, Noise& n) {
+  if (th >= 2) return 2.3e-3 * n();
+  return (since < 15e-3 ? 2.4e-3 : 1.0e-3) * n();
+}
+
+TEST(ThreadTuner, FixedPolicyUsesEveryThread) {
+  ThreadTuner t;
+  t.adaptive = false;
+  Noise n;
+  const TunerRun r = drive(t, 2, 5000, [&](int th, double s, double, long long) { return loaded(th, s, n); });
+  EXPECT_EQ(r.steps.at(2), 5000);
+  EXPECT_EQ(r.probes, 0);
+}
+
+TEST(ThreadTuner, IdleMachineKeepsBothThreads) {
+  ThreadTuner t;
+  Noise n;
+  const TunerRun r = drive(t, 2, 20000, [&](int th, double, double, long long) { return idle(th, n); });
+  EXPECT_GE(r.steps.at(2), 19700);
+  EXPECT_EQ(t.current(), 2);
+  // within 1 % of two fixed threads (0.6 ms a step)
+  EXPECT_LT(r.wall, 1.01 * 20000 * 0.6e-3);
+}
+
+TEST(ThreadTuner, BusyCoreFallsBackToOneThreadDespiteTheSlowStart) {
+  ThreadTuner t;
+  Noise n;
+  const TunerRun r = drive(t, 2, 10000, [&](int th, double s, double, long long) { return loaded(th, s, n); });
+  EXPECT_EQ(t.current(), 1);
+  EXPECT_GE(r.steps.at(1), 9700);
+  // one fixed thread: 10000 steps at 1.0 ms; the adaptive run within 3 % of it
+  EXPECT_LT(r.wall, 1.03 * 10000 * 1.0e-3);
+}
+
+TEST(ThreadTuner, LoadArrivingMidRunIsDetectedWithinAFewDozenSteps) {
+  ThreadTuner t;
+  Noise n;
+  const double t_load = 3.0;
+  const TunerRun r = drive(
+      t, 2, 12000,
+      [&](int th, double s, double now, long long) { return now < t_load ? idle(th, n) : loaded(th, s, n); }, 0, 0.0, 1,
+      t_load);
+  EXPECT_EQ(t.current(), 1);
+  ASSERT_GE(r.switched_to_at, t_load);
+  // preemption seen after a few slow steps (2.3 ms each), not at the next scheduled probe
+  EXPECT_LT(r.switched_to_at - t_load, 0.05);
+}
+
+TEST(ThreadTuner, LoadLeavingIsNoticedAndBothThreadsComeBack) {
+  ThreadTuner t;
+  Noise n;
+  const double t_free = 5.0;
+  const TunerRun r = drive(
+      t, 2, 60000,
+      [&](int th, double s, double now, long long) { return now < t_free ? loaded(th, s, n) : idle(th, n); }, 0, 0.0, 2,
+      t_free);
+  EXPECT_EQ(t.current(), 2);
+  ASSERT_GE(r.switched_to_at, t_free);
+  // the period had doubled to at most a few seconds during the 5 loaded seconds
+  EXPECT_LT(r.switched_to_at - t_free, 8.0);
+}
+
+TEST(ThreadTuner, AStableChoiceIsProbedEverLessOften) {
+  ThreadTuner t;
+  Noise n;
+  const TunerRun r = drive(t, 2, 300000, [&](int th, double, double, long long) { return idle(th, n); });  // ~180 s
+  EXPECT_EQ(t.current(), 2);
+  EXPECT_EQ(t.period(), ThreadTuner::kMaxPeriod);
+  // 0.5, 1, 2, ..., 32 s, then every 32 s: about 12 probes in 180 s
+  EXPECT_LE(r.probes, 14);
+  EXPECT_GE(r.probes, 8);
+  EXPECT_LT(r.wall, 1.002 * 300000 * 0.6e-3);
+}
+
+TEST(ThreadTuner, RebuildStepsAndOutliersDoNotMoveTheChoice) {
+  ThreadTuner t;
+  Noise n;
+  // a rebuild (+20 ms) every 25 steps, and every 20th step of two threads 10x slower
+  const TunerRun r = drive(
+      t, 2, 20000,
+      [&](int th, double, double, long long k) { return idle(th, n) * (th == 2 && k % 20 == 7 ? 10.0 : 1.0); }, 25,
+      20e-3);
+  EXPECT_EQ(t.current(), 2);
+  EXPECT_GE(r.steps.at(2), 19500);
+}
+
+TEST(ThreadTuner, FourThreadsOnAHostWithTwoFreeCoresTakeTwo) {
+  ThreadTuner t;
+  Noise n;
+  const TunerRun r = drive(t, 4, 20000, [&](int th, double s, double, long long) {
+    if (th == 4) return 3.0e-3 * n();
+    if (th == 2) return (s < 15e-3 ? 3.0e-3 : 0.8e-3) * n();
+    return (s < 15e-3 ? 3.0e-3 : 1.4e-3) * n();
+  });
+  EXPECT_EQ(t.current(), 2);
+  EXPECT_GE(r.steps.at(2), 19000);
+}
+
+// Both cores busy with other work (builds): a step of two threads waits a scheduler slice
+// at each barrier, 20x slower than one thread. The probes of two threads stop after a
+// few steps, so they cost little.
+TEST(ThreadTuner, ProbesOfAFarSlowerCountStopEarly) {
+  ThreadTuner t;
+  Noise n;
+  const TunerRun r = drive(t, 2, 20000, [&](int th, double s, double, long long) {
+    if (th == 2) return 20e-3 * n();
+    return (s < 15e-3 ? 20e-3 : 1.0e-3) * n();
+  });
+  EXPECT_EQ(t.current(), 1);
+  EXPECT_LT(r.steps.at(2), 80);
+  EXPECT_LT(r.wall, 1.06 * 20000 * 1.0e-3);  // mostly the first 16 steps and the first probe
+}
+
+TEST(ThreadTuner, AChangedMaximumRestartsWithAllThreads) {
+  ThreadTuner t;
+  Noise n;
+  drive(t, 2, 5000, [&](int th, double s, double, long long) { return loaded(th, s, n); });
+  EXPECT_EQ(t.current(), 1);
+  EXPECT_EQ(t.choose(4), 4);
+}
+
+}  // namespace
