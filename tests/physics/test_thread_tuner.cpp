@@ -77,10 +77,11 @@ TEST(ThreadTuner, IdleMachineKeepsBothThreads) {
   ThreadTuner t;
   Noise n;
   const TunerRun r = drive(t, 2, 20000, [&](int th, double, double, long long) { return idle(th, n); });
-  EXPECT_GE(r.steps.at(2), 19700);
+  EXPECT_GE(r.steps.at(2), 19500);
   EXPECT_EQ(t.current(), 2);
-  // within 1 % of two fixed threads (0.6 ms a step)
-  EXPECT_LT(r.wall, 1.01 * 20000 * 0.6e-3);
+  // within 1.5 % of two fixed threads (0.6 ms a step) over these 12 s, the first probes
+  // (0.5, 1, 2, 4 s apart) included
+  EXPECT_LT(r.wall, 1.015 * 20000 * 0.6e-3);
 }
 
 TEST(ThreadTuner, BusyCoreFallsBackToOneThreadDespiteTheSlowStart) {
@@ -104,7 +105,7 @@ TEST(ThreadTuner, LoadArrivingMidRunIsDetectedWithinAFewDozenSteps) {
   EXPECT_EQ(t.current(), 1);
   ASSERT_GE(r.switched_to_at, t_load);
   // preemption seen after a few slow steps (2.3 ms each), not at the next scheduled probe
-  EXPECT_LT(r.switched_to_at - t_load, 0.05);
+  EXPECT_LT(r.switched_to_at - t_load, 0.1);
 }
 
 TEST(ThreadTuner, LoadLeavingIsNoticedAndBothThreadsComeBack) {
@@ -142,7 +143,9 @@ TEST(ThreadTuner, RebuildStepsAndOutliersDoNotMoveTheChoice) {
       [&](int th, double, double, long long k) { return idle(th, n) * (th == 2 && k % 20 == 7 ? 10.0 : 1.0); }, 25,
       20e-3);
   EXPECT_EQ(t.current(), 2);
-  EXPECT_GE(r.steps.at(2), 19500);
+  EXPECT_GE(r.steps.at(2), 19000);
+  // two threads all along: 0.6 ms x (19 + 10) / 20 a step and the rebuilds; within 1 %
+  EXPECT_LT(r.wall, 1.01 * 20000 * (0.6e-3 * 29.0 / 20.0 + 20e-3 / 25.0));
 }
 
 TEST(ThreadTuner, FourThreadsOnAHostWithTwoFreeCoresTakeTwo) {
@@ -170,6 +173,25 @@ TEST(ThreadTuner, ProbesOfAFarSlowerCountStopEarly) {
   EXPECT_EQ(t.current(), 1);
   EXPECT_LT(r.steps.at(2), 80);
   EXPECT_LT(r.wall, 1.06 * 20000 * 1.0e-3);  // mostly the first 16 steps and the first probe
+}
+
+// The first probe of one thread is unlucky (one thread as slow as two for the first 0.3 s,
+// longer than any warm-up): the tuner keeps two threads, but probes again soon (the
+// period grows only from kBasePeriod), and then falls back.
+TEST(ThreadTuner, AnUnluckyFirstProbeIsCorrectedAtTheNextOne) {
+  ThreadTuner t;
+  Noise n;
+  const TunerRun r = drive(
+      t, 2, 5000,
+      [&](int th, double, double now, long long) {
+        if (th == 2) return 20e-3 * n();
+        return (now < 0.3 ? 25e-3 : 1.0e-3) * n();
+      },
+      0, 0.0, 1, 0.3);
+  EXPECT_EQ(t.current(), 1);
+  ASSERT_GE(r.switched_to_at, 0.3);
+  EXPECT_LT(r.switched_to_at, 2.0);
+  EXPECT_GE(r.steps.at(1), 4900);
 }
 
 TEST(ThreadTuner, AChangedMaximumRestartsWithAllThreads) {

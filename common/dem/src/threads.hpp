@@ -51,40 +51,48 @@ class SpinBarrier {
 };
 
 // The policy, in the tuner's own clock (the sum of the step times it is given, so that
-// tests can feed it synthetic times):
-//  - Probe: run each other candidate count (max, max/2, ..., 1), then the current one again,
-//    each for a warm-up followed by kProbeSteps measured steps; keep the count with the
-//    lowest median step time if it beats the current one's fresh median by kMargin. The
-//    warm-up is one step, and kWarmSteps steps and kWarmSeconds when the count drops: a thread
-//    left idle keeps spinning in the OpenMP runtime for a few milliseconds, and until it
-//    sleeps and the scheduler moves our remaining thread off a core shared with another
-//    process, fewer threads are no faster (the 6-step probe of 410f763 missed that). A
-//    candidate whose first kAbortAfter measured steps are all kAbort times slower than the
-//    current count's recent median is dropped early (on a busy host, two threads can take
-//    20x as long per step as one: a full probe would cost more than it could find).
-//  - Schedule: the first probe after kWindow / 2 steps; then after `period` seconds of
+// tests can feed it synthetic times). Step times are compared by their mean over windows
+// of at least kMeasureSteps steps and kMeasureSeconds: on a host shared with another busy
+// process the scheduler slices the cores by milliseconds, and the step times of two
+// threads are bimodal (0.45 ms when both run, 30-40 ms when one waits a slice; a median
+// of a few steps may pick either), and those of one thread carry a 20 ms spike every few
+// steps: what a run pays is the mean over many slices.
+//  - Probe: run each other candidate count (max, max/2, ..., 1), each for a warm-up
+//    followed by a measuring window; keep the count with the lowest mean if it beats the
+//    current one's mean over its latest window by kMargin. The warm-up is one step, and
+//    kWarmSteps steps and kWarmSeconds when the count drops: a thread left idle keeps
+//    spinning in the OpenMP runtime for a few milliseconds, and until it sleeps and the
+//    scheduler moves our remaining thread off a core shared with another process, fewer
+//    threads are no faster (the 6-step probe of 410f763 missed that). A candidate that has
+//    already taken kAbort times the current count's mean per step, plus kAbortSlack, is
+//    dropped, a higher count from its first step on, a lower one after its warm-up (on a
+//    busy host two threads can take 40x as long per step as one: a full window would cost
+//    more than it could find).
+//  - Schedule: the first probe after kMeasureSteps steps; then after `period` seconds of
 //    steps (and at least kMinSteps steps), the period doubling from kBasePeriod up to
 //    kMaxPeriod while probes confirm the choice (so a stable choice costs ever less), back
-//    to kBasePeriod after a change, and at least kPeriodPerProbe times the last probe's
-//    duration (the probes' share of the time stays small for any step cost).
-//  - Preemption: running on more than one thread, a median of the last kShort steps above
-//    kPreempt times the reference (the median measured when the count was chosen) means
-//    another process took a core: probe at once instead of waiting for the period.
+//    to kBasePeriod after a change, and at least kPeriodPerProbe times what the last probe
+//    cost beyond running the chosen count (the probes' share of the time stays small).
+//  - Preemption: running on more than one thread, a mean over the last kPreemptSteps steps
+//    and kPreemptSeconds above kPreempt times the reference (the mean measured when the
+//    count was chosen) means another process took a core: probe at once instead of
+//    waiting for the period.
 // Rebuild steps are not measured (their cost is not the thread count's), but they count in
 // the clock. Speed only: results are bitwise identical for every thread count.
 class ThreadTuner {
  public:
   bool adaptive = true;
 
-  static constexpr std::size_t kWindow = 32;      // recent steps of the current count kept
-  static constexpr std::size_t kShort = 8;        // steps of the preemption check
-  static constexpr std::size_t kProbeSteps = 12;  // measured steps per probed count
+  static constexpr std::size_t kKeep = 256;         // recent step times of the current count
+  static constexpr std::size_t kMeasureSteps = 12;  // a window: at least this many steps ...
+  static constexpr double kMeasureSeconds = 0.05;   // ... and this long
   static constexpr int kWarmSteps = 2;
   static constexpr double kWarmSeconds = 0.02;
   static constexpr double kMargin = 0.05;
-  static constexpr double kPreempt = 1.5;
-  static constexpr std::size_t kAbortAfter = 3;
-  static constexpr double kAbort = 1.5;
+  static constexpr double kPreempt = 2.0;
+  static constexpr std::size_t kPreemptSteps = 4;
+  static constexpr double kPreemptSeconds = 0.02;
+  static constexpr double kAbort = 2.0, kAbortSlack = 0.01;
   static constexpr double kBasePeriod = 0.5, kMaxPeriod = 32.0, kPeriodPerProbe = 20.0;
   static constexpr long long kMinSteps = 256;
 
@@ -98,7 +106,6 @@ class ThreadTuner {
 
   // The step just run with `threads` took `seconds` (rebuild steps are not comparable).
   void record(int threads, double seconds, bool rebuilt) {
-    ++steps_;
     clock_ += seconds;
     if (!adaptive || max_ <= 1) return;
     if (probing_) {
@@ -107,22 +114,26 @@ class ThreadTuner {
       phase_seconds_ += seconds;
       const bool warm = slow_warm_ ? phase_steps_ > kWarmSteps && phase_seconds_ - seconds >= kWarmSeconds
                                    : phase_steps_ > 1;
-      if (!warm) return;
+      // Hopeless: already slower than kAbort times the current count, plus the slack (for a
+      // lower count, judged after its warm-up only).
+      const bool hopeless_warm = !slow_warm_ && phase_seconds_ > kAbort * base_ * double(phase_steps_) + kAbortSlack;
+      if (!warm) {
+        if (hopeless_warm) next_phase(threads);
+        return;
+      }
       ++measured_steps_;
-      auto& v = times_[pos_];
-      if (!rebuilt) v.push_back(seconds);
-      // A candidate whose first kAbortAfter steps are all far slower than the current
-      // count cannot win: stop probing it (on a busy host two threads can be 20x slower).
-      const bool hopeless = pos_ + 1 < plan_.size() && v.size() == kAbortAfter && base_ > 0.0 &&
-                            *std::min_element(v.begin(), v.end()) > kAbort * base_;
+      Window& w = windows_[pos_];
+      if (!rebuilt) w.add(seconds);
+      const bool hopeless = hopeless_warm || (w.n > 0 && w.sum > kAbort * base_ * double(w.n) + kAbortSlack);
       // (a cap, should most steps rebuild: move on with what was measured)
-      if (v.size() >= kProbeSteps || hopeless || measured_steps_ >= 8 * long(kProbeSteps)) next_phase(threads);
+      if (w.full() || hopeless || measured_steps_ >= 8 * (long(w.n) + long(kMeasureSteps))) next_phase(threads);
       return;
     }
     if (threads != current_) return;
     ++steady_steps_;
-    if (rebuilt) return;
-    if (recent_.size() == kWindow) recent_.erase(recent_.begin());
+    // (rebuilds, and the first kWarmSeconds after a probe, while the threads settle)
+    if (rebuilt || clock_ - last_end_ < kWarmSeconds) return;
+    if (recent_.size() == kKeep) recent_.erase(recent_.begin());
     recent_.push_back(seconds);
   }
 
@@ -132,10 +143,18 @@ class ThreadTuner {
   bool probing() const { return probing_; }
 
  private:
-  static double median(std::vector<double> v) {
-    if (v.empty()) return 0.0;
-    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-    return v[v.size() / 2];
+  struct Window {
+    std::size_t n = 0;
+    double sum = 0.0;
+    void add(double s) { ++n; sum += s; }
+    bool full() const { return n >= kMeasureSteps && sum >= kMeasureSeconds; }
+    double mean() const { return n ? sum / double(n) : 0.0; }
+  };
+  // The mean of the latest recent steps, over one window (or all there are).
+  Window latest() const {
+    Window w;
+    for (auto it = recent_.rbegin(); it != recent_.rend() && !w.full(); ++it) w.add(*it);
+    return w;
   }
   void restart(int max_threads) {
     max_ = max_threads;
@@ -145,33 +164,32 @@ class ThreadTuner {
     current_ = max_threads;
     recent_.clear();
     probing_ = false;
-    period_ = 0.0;  // first probe: after kWindow / 2 steps
+    period_ = 0.0;  // first probe: after kMeasureSteps steps
     reference_ = 0.0;
     steady_steps_ = 0;
     last_end_ = clock_;
   }
   bool preempted() const {
-    if (current_ <= 1 || reference_ <= 0.0 || recent_.size() < kShort) return false;
-    std::array<double, kShort> last{};
-    std::copy(recent_.end() - long(kShort), recent_.end(), last.begin());
-    std::nth_element(last.begin(), last.begin() + kShort / 2, last.end());
-    return last[kShort / 2] > kPreempt * reference_;
+    if (current_ <= 1 || reference_ <= 0.0) return false;
+    Window w;  // the latest kPreemptSteps steps and kPreemptSeconds
+    for (auto it = recent_.rbegin(); it != recent_.rend() && !(w.n >= kPreemptSteps && w.sum >= kPreemptSeconds); ++it)
+      w.add(*it);
+    return w.n >= kPreemptSteps && w.sum >= kPreemptSeconds && w.mean() > kPreempt * reference_;
   }
   bool probe_due() const {
-    if (period_ == 0.0) return recent_.size() >= kWindow / 2;
+    if (period_ == 0.0) return recent_.size() >= kMeasureSteps;
     if (preempted()) return true;
-    return steady_steps_ >= kMinSteps && clock_ - last_end_ >= period_ && recent_.size() >= kShort;
+    return steady_steps_ >= kMinSteps && clock_ - last_end_ >= period_ && !recent_.empty();
   }
   void start_probe() {
+    base_ = latest().mean();  // the current count, over the latest window
+    if (!(base_ > 0.0)) return;
     plan_.clear();
     for (int t : candidates_)
       if (t != current_) plan_.push_back(t);
-    plan_.push_back(current_);
-    times_.assign(plan_.size(), {});
+    windows_.assign(plan_.size(), {});
     pos_ = 0;
     probing_ = true;
-    start_ = clock_;
-    base_ = median(recent_);
     begin_phase(current_);
   }
   void begin_phase(int previous_threads) {
@@ -183,18 +201,20 @@ class ThreadTuner {
     if (++pos_ < plan_.size()) return begin_phase(threads);
     probing_ = false;
     ++probes_;
-    const double now = median(times_.back().empty() ? recent_ : times_.back());
-    std::size_t best = plan_.size() - 1;
-    double best_m = now;
-    for (std::size_t c = 0; c + 1 < plan_.size(); ++c) {
-      if (times_[c].size() < kProbeSteps / 2) continue;  // (aborted)
-      const double m = median(times_[c]);
-      if (m < (1.0 - kMargin) * now && m < best_m) { best = c; best_m = m; }
+    int best = current_;
+    double best_m = base_;
+    for (std::size_t c = 0; c < plan_.size(); ++c) {
+      if (!windows_[c].full()) continue;  // (dropped)
+      const double m = windows_[c].mean();
+      if (m < (1.0 - kMargin) * base_ && m < best_m) { best = plan_[c]; best_m = m; }
     }
-    const bool changed = plan_[best] != current_;
-    current_ = plan_[best];
+    const bool changed = best != current_;
+    current_ = best;
     period_ = changed || period_ == 0.0 ? kBasePeriod : std::min(kMaxPeriod, 2.0 * period_);
-    period_ = std::max(period_, kPeriodPerProbe * (clock_ - start_));
+    // What the probe cost beyond running the chosen count all along.
+    double excess = 0.0;
+    for (const Window& w : windows_) excess += w.sum - double(w.n) * best_m;
+    period_ = std::max(period_, kPeriodPerProbe * excess);
     reference_ = best_m;
     recent_.clear();
     steady_steps_ = 0;
@@ -202,14 +222,14 @@ class ThreadTuner {
   }
 
   int max_ = 0, current_ = 1;
-  long long steps_ = 0, probes_ = 0, steady_steps_ = 0;
-  double clock_ = 0.0, last_end_ = 0.0, period_ = 0.0, reference_ = 0.0, start_ = 0.0, base_ = 0.0;
+  long long probes_ = 0, steady_steps_ = 0;
+  double clock_ = 0.0, last_end_ = 0.0, period_ = 0.0, reference_ = 0.0, base_ = 0.0;
   std::vector<int> candidates_;
   std::vector<double> recent_;
-  // a probe: the counts to measure in order (the current one last) and their step times
+  // a probe: the counts to measure in order (the current one last) and their windows
   bool probing_ = false, slow_warm_ = false;
   std::vector<int> plan_;
-  std::vector<std::vector<double>> times_;
+  std::vector<Window> windows_;
   std::size_t pos_ = 0;
   long long phase_steps_ = 0, measured_steps_ = 0;
   double phase_seconds_ = 0.0;
