@@ -70,7 +70,8 @@ class SpinBarrier {
 //    more than it could find).
 //  - Schedule: the first probe after kMeasureSteps steps; then after `period` seconds of
 //    steps (and at least kMinSteps steps), the period doubling from kBasePeriod up to
-//    kMaxPeriod while probes confirm the choice (so a stable choice costs ever less), back
+//    kMaxPeriod while probes confirm the choice (so a stable choice costs ever less;
+//    quadrupling when every candidate was dropped as hopeless), back
 //    to kBasePeriod after a change, and at least kPeriodPerProbe times what the last probe
 //    cost beyond running the chosen count (the probes' share of the time stays small).
 //  - Preemption: running on more than one thread, a mean over the last kPreemptSteps steps
@@ -93,7 +94,7 @@ class ThreadTuner {
   static constexpr std::size_t kPreemptSteps = 4;
   static constexpr double kPreemptSeconds = 0.02;
   static constexpr double kAbort = 2.0, kAbortSlack = 0.01;
-  static constexpr double kBasePeriod = 0.5, kMaxPeriod = 32.0, kPeriodPerProbe = 20.0;
+  static constexpr double kBasePeriod = 1.0, kMaxPeriod = 32.0, kPeriodPerProbe = 20.0;
   static constexpr long long kMinSteps = 256;
 
   // Threads for the next step, at most max_threads.
@@ -210,7 +211,10 @@ class ThreadTuner {
     }
     const bool changed = best != current_;
     current_ = best;
-    period_ = changed || period_ == 0.0 ? kBasePeriod : std::min(kMaxPeriod, 2.0 * period_);
+    // Every candidate dropped as hopeless: back off faster (each such probe costs a step
+    // or two at up to 40x the current step time).
+    const bool all_dropped = std::none_of(windows_.begin(), windows_.end(), [](const Window& w) { return w.full(); });
+    period_ = changed || period_ == 0.0 ? kBasePeriod : std::min(kMaxPeriod, (all_dropped ? 4.0 : 2.0) * period_);
     // What the probe cost beyond running the chosen count all along.
     double excess = 0.0;
     for (const Window& w : windows_) excess += w.sum - double(w.n) * best_m;
