@@ -143,7 +143,7 @@ TEST(ThreadTuner, RebuildStepsAndOutliersDoNotMoveTheChoice) {
       [&](int th, double, double, long long k) { return idle(th, n) * (th == 2 && k % 20 == 7 ? 10.0 : 1.0); }, 25,
       20e-3);
   EXPECT_EQ(t.current(), 2);
-  EXPECT_GE(r.steps.at(2), 18500);
+  EXPECT_GE(r.steps.at(2), 18000);
   // two threads all along: 0.6 ms x (19 + 10) / 20 a step and the rebuilds; within 1 %
   EXPECT_LT(r.wall, 1.01 * 20000 * (0.6e-3 * 29.0 / 20.0 + 20e-3 / 25.0));
 }

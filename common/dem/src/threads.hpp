@@ -67,7 +67,8 @@ class SpinBarrier {
 //    already taken kAbort times the current count's mean per step, plus kAbortSlack, is
 //    dropped, a higher count from its first step on, a lower one after its warm-up (on a
 //    busy host two threads can take 40x as long per step as one: a full window would cost
-//    more than it could find).
+//    more than it could find); so is one whose mean after kMeasureSteps steps and
+//    kWarmSeconds is kLose times the current's (one thread on an idle machine).
 //  - Schedule: the first probe after kMeasureSteps steps; then after `period` seconds of
 //    steps (and at least kMinSteps steps), the period doubling from kBasePeriod up to
 //    kMaxPeriod while probes confirm the choice (so a stable choice costs ever less;
@@ -93,8 +94,8 @@ class ThreadTuner {
   static constexpr double kPreempt = 2.0;
   static constexpr std::size_t kPreemptSteps = 4;
   static constexpr double kPreemptSeconds = 0.02;
-  static constexpr double kAbort = 2.0, kAbortSlack = 0.01;
-  static constexpr double kBasePeriod = 1.0, kMaxPeriod = 32.0, kPeriodPerProbe = 20.0;
+  static constexpr double kAbort = 2.0, kAbortSlack = 0.01, kLose = 1.25;
+  static constexpr double kBasePeriod = 2.0, kMaxPeriod = 32.0, kPeriodPerProbe = 20.0;
   static constexpr long long kMinSteps = 256;
 
   // Threads for the next step, at most max_threads.
@@ -113,6 +114,8 @@ class ThreadTuner {
       if (threads != plan_[pos_]) return;
       ++phase_steps_;
       phase_seconds_ += seconds;
+      spent_[pos_] += seconds;
+      ++spent_steps_[pos_];
       const bool warm = slow_warm_ ? phase_steps_ > kWarmSteps && phase_seconds_ - seconds >= kWarmSeconds
                                    : phase_steps_ > 1;
       // Hopeless: already slower than kAbort times the current count, plus the slack (for a
@@ -125,7 +128,10 @@ class ThreadTuner {
       ++measured_steps_;
       Window& w = windows_[pos_];
       if (!rebuilt) w.add(seconds);
-      const bool hopeless = hopeless_warm || (w.n > 0 && w.sum > kAbort * base_ * double(w.n) + kAbortSlack);
+      // (after kMeasureSteps steps and kWarmSeconds, a mean kLose times the current's cannot
+      // come back under it less the margin: an idle machine's one-thread probe stops there)
+      const bool losing = w.n >= kMeasureSteps && w.sum >= kWarmSeconds && w.mean() > kLose * base_;
+      const bool hopeless = hopeless_warm || losing || (w.n > 0 && w.sum > kAbort * base_ * double(w.n) + kAbortSlack);
       // (a cap, should most steps rebuild: move on with what was measured)
       if (w.full() || hopeless || measured_steps_ >= 8 * (long(w.n) + long(kMeasureSteps))) next_phase(threads);
       return;
@@ -189,6 +195,8 @@ class ThreadTuner {
     for (int t : candidates_)
       if (t != current_) plan_.push_back(t);
     windows_.assign(plan_.size(), {});
+    spent_.assign(plan_.size(), 0.0);
+    spent_steps_.assign(plan_.size(), 0);
     pos_ = 0;
     probing_ = true;
     begin_phase(current_);
@@ -217,7 +225,7 @@ class ThreadTuner {
     period_ = changed || period_ == 0.0 ? kBasePeriod : std::min(kMaxPeriod, (all_dropped ? 4.0 : 2.0) * period_);
     // What the probe cost beyond running the chosen count all along.
     double excess = 0.0;
-    for (const Window& w : windows_) excess += w.sum - double(w.n) * best_m;
+    for (std::size_t c = 0; c < plan_.size(); ++c) excess += spent_[c] - double(spent_steps_[c]) * best_m;
     period_ = std::max(period_, kPeriodPerProbe * excess);
     reference_ = best_m;
     recent_.clear();
@@ -234,6 +242,8 @@ class ThreadTuner {
   bool probing_ = false, slow_warm_ = false;
   std::vector<int> plan_;
   std::vector<Window> windows_;
+  std::vector<double> spent_;            // time and steps of each candidate, warm-up included
+  std::vector<long long> spent_steps_;
   std::size_t pos_ = 0;
   long long phase_steps_ = 0, measured_steps_ = 0;
   double phase_seconds_ = 0.0;
