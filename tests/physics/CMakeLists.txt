@@ -8,7 +8,8 @@ add_executable(powdem_physics_tests
   test_strain_rate.cpp
   test_checkpoint.cpp
   test_thread_tuner.cpp
-  test_rebuild_affine.cpp)
+  test_rebuild_affine.cpp
+  test_thread_switching.cpp)
 # test_thread_tuner.cpp tests the engine's private ThreadTuner (threads.hpp).
 target_include_directories(powdem_physics_tests PRIVATE ${PROJECT_SOURCE_DIR}/common/dem/src)
 target_link_libraries(powdem_physics_tests PRIVATE powdem_dem GTest::gtest_main powdem_options powdem_warnings)

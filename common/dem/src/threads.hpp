@@ -238,7 +238,7 @@ class ThreadTuner {
   double clock_ = 0.0, last_end_ = 0.0, period_ = 0.0, reference_ = 0.0, base_ = 0.0;
   std::vector<int> candidates_;
   std::vector<double> recent_;
-  // a probe: the counts to measure in order (the current one last) and their windows
+  // a probe: the other counts, measured in order, and their windows
   bool probing_ = false, slow_warm_ = false;
   std::vector<int> plan_;
   std::vector<Window> windows_;

@@ -1,0 +1,59 @@
+// What the adaptive thread count (ThreadTuner) relies on: changing the number of threads
+// between any two steps, as a probe does, leaves the trajectory bitwise that of one thread
+// (the thread partition is redone for the new count; every particle still sums its pair
+// contributions in pair order). A compressed cluster, with and without bridges, run with
+// one thread fixed and with a count switched 1 <-> 2 on an irregular schedule (runs of 1 to
+// 11 steps, across neighbour rebuilds and partition refreshes).
+#include <gtest/gtest.h>
+
+#include <omp.h>
+#include "cluster_fixture.hpp"
+
+namespace {
+
+namespace dem = powdem::dem;
+using dem::Vec3;
+
+struct Snapshot {
+  std::vector<Vec3> x, v, f, w;
+  std::size_t breaks = 0;
+  long long rebuilds = 0;
+};
+
+Snapshot run(dem::Physics ph, bool switching) {
+  omp_set_num_threads(1);
+  auto s = powdem::test::cluster(8, ph, 50e-9, 11, 1.98, 5.0);
+  s.set_thread_policy({false});
+  int threads = 1, left = 1;
+  unsigned state = 12345u;
+  for (int k = 0; k < 1500; ++k) {
+    if (switching && --left == 0) {
+      state = state * 1103515245u + 12345u;
+      left = 1 + int((state >> 16) % 11u);
+      threads = 3 - threads;
+      omp_set_num_threads(threads);
+    }
+    s.step();
+    EXPECT_EQ(s.threads_last_step(), switching ? threads : 1);
+  }
+  omp_set_num_threads(2);
+  return {s.particles().x, s.particles().v, s.particles().f, s.particles().w, s.break_log().size(), s.rebuild_count()};
+}
+
+TEST(Determinism, ThreadCountSwitchedBetweenStepsKeepsTheOneThreadTrajectory) {
+  for (const auto ph : {dem::Physics{true, true, false, true}, dem::Physics{true, true, true, true}}) {
+    const Snapshot a = run(ph, false), b = run(ph, true);
+    ASSERT_EQ(a.x.size(), b.x.size());
+    for (std::size_t i = 0; i < a.x.size(); ++i) {
+      ASSERT_EQ(a.x[i], b.x[i]) << "particle " << i << " bonds " << ph.bonds;
+      ASSERT_EQ(a.v[i], b.v[i]) << "particle " << i;
+      ASSERT_EQ(a.f[i], b.f[i]) << "particle " << i;
+      ASSERT_EQ(a.w[i], b.w[i]) << "particle " << i;
+    }
+    EXPECT_EQ(a.breaks, b.breaks);
+    EXPECT_EQ(a.rebuilds, b.rebuilds);
+    EXPECT_GT(a.rebuilds, 1);
+  }
+}
+
+}  // namespace
