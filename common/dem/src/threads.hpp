@@ -11,8 +11,9 @@
 // ThreadTuner: results are bitwise identical for every thread count (forces.cpp), so the
 // engine may run a step with fewer threads than allowed when that is measured to be
 // faster, e.g. on a host where another process keeps a core busy. It times steps and,
-// now and then, probes the other candidate counts for a few steps.
+// now and then, probes the other candidate counts (policy below).
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <thread>
 #include <vector>
@@ -49,89 +50,203 @@ class SpinBarrier {
   std::atomic<int> generation_{0};
 };
 
+// The policy, in the tuner's own clock (the sum of the step times it is given, so that
+// tests can feed it synthetic times). Step times are compared by their mean over windows
+// of at least kMeasureSteps steps and kMeasureSeconds: on a host shared with another busy
+// process the scheduler slices the cores by milliseconds, and the step times of two
+// threads are bimodal (0.45 ms when both run, 30-40 ms when one waits a slice; a median
+// of a few steps may pick either), and those of one thread carry a 20 ms spike every few
+// steps: what a run pays is the mean over many slices.
+//  - Probe: run each other candidate count (max, max/2, ..., 1), each for a warm-up
+//    followed by a measuring window; keep the count with the lowest mean if it beats the
+//    current one's mean over its latest window by kMargin. The warm-up is one step, and
+//    kWarmSteps steps and kWarmSeconds when the count drops: a thread left idle keeps
+//    spinning in the OpenMP runtime for a few milliseconds, and until it sleeps and the
+//    scheduler moves our remaining thread off a core shared with another process, fewer
+//    threads are no faster (the 6-step probe of 410f763 missed that). A candidate that has
+//    already taken kAbort times the current count's mean per step, plus kAbortSlack, is
+//    dropped, a higher count from its first step on, a lower one after its warm-up (on a
+//    busy host two threads can take 40x as long per step as one: a full window would cost
+//    more than it could find); so is one whose mean after kMeasureSteps steps and
+//    kWarmSeconds is kLose times the current's (one thread on an idle machine).
+//  - Schedule: the first probe after kMeasureSteps steps; then after `period` seconds of
+//    steps (and at least kMinSteps steps), the period doubling from kBasePeriod up to
+//    kMaxPeriod while probes confirm the choice (so a stable choice costs ever less;
+//    quadrupling when every candidate was dropped as hopeless), back
+//    to kBasePeriod after a change, and at least kPeriodPerProbe times what the last probe
+//    cost beyond running the chosen count (the probes' share of the time stays small).
+//  - Preemption: running on more than one thread, a mean over the last kPreemptSteps steps
+//    and kPreemptSeconds above kPreempt times the reference (the mean measured when the
+//    count was chosen) means another process took a core: probe at once instead of
+//    waiting for the period.
+// Rebuild steps are not measured (their cost is not the thread count's), but they count in
+// the clock. Speed only: results are bitwise identical for every thread count.
 class ThreadTuner {
  public:
   bool adaptive = true;
 
+  static constexpr std::size_t kKeep = 256;         // recent step times of the current count
+  static constexpr std::size_t kMeasureSteps = 12;  // a window: at least this many steps ...
+  static constexpr double kMeasureSeconds = 0.05;   // ... and this long
+  static constexpr int kWarmSteps = 2;
+  static constexpr double kWarmSeconds = 0.02;
+  static constexpr double kMargin = 0.05;
+  static constexpr double kPreempt = 2.0;
+  static constexpr std::size_t kPreemptSteps = 4;
+  static constexpr double kPreemptSeconds = 0.02;
+  static constexpr double kAbort = 2.0, kAbortSlack = 0.01, kLose = 1.25;
+  static constexpr double kBasePeriod = 2.0, kMaxPeriod = 32.0, kPeriodPerProbe = 20.0;
+  static constexpr long long kMinSteps = 256;
+
   // Threads for the next step, at most max_threads.
   int choose(int max_threads) {
     if (!adaptive || max_threads <= 1) return current_ = std::max(1, max_threads);
-    if (max_threads != max_) {  // (re)start
-      max_ = max_threads;
-      candidates_.clear();
-      for (int t = max_threads; t >= 1; t /= 2) candidates_.push_back(t);
-      if (candidates_.back() != 1) candidates_.push_back(1);
-      current_ = max_threads;
-      recent_.clear();
-      next_probe_ = steps_ + kFirstProbe;
-      period_ = kPeriod;
-      probe_index_ = -1;
-    }
-    if (probe_index_ < 0 && steps_ >= next_probe_ && recent_.size() >= kRecent / 2) {
-      probe_index_ = 0;
-      probe_times_.assign(candidates_.size(), {});
-    }
-    if (probe_index_ >= 0) {
-      while (probe_index_ < int(candidates_.size()) && candidates_[std::size_t(probe_index_)] == current_) ++probe_index_;
-      if (probe_index_ < int(candidates_.size())) return candidates_[std::size_t(probe_index_)];
-      finish_probe();
-    }
-    return current_;
+    if (max_threads != max_) restart(max_threads);
+    if (!probing_ && probe_due()) start_probe();
+    return probing_ ? plan_[pos_] : current_;
   }
 
   // The step just run with `threads` took `seconds` (rebuild steps are not comparable).
   void record(int threads, double seconds, bool rebuilt) {
-    ++steps_;
-    if (!adaptive || max_ <= 1 || rebuilt) return;
-    if (probe_index_ >= 0 && probe_index_ < int(candidates_.size()) && threads == candidates_[std::size_t(probe_index_)]) {
-      auto& v = probe_times_[std::size_t(probe_index_)];
-      v.push_back(seconds);
-      if (int(v.size()) >= kProbeSteps) ++probe_index_;
+    clock_ += seconds;
+    if (!adaptive || max_ <= 1) return;
+    if (probing_) {
+      if (threads != plan_[pos_]) return;
+      ++phase_steps_;
+      phase_seconds_ += seconds;
+      spent_[pos_] += seconds;
+      ++spent_steps_[pos_];
+      const bool warm = slow_warm_ ? phase_steps_ > kWarmSteps && phase_seconds_ - seconds >= kWarmSeconds
+                                   : phase_steps_ > 1;
+      // Hopeless: already slower than kAbort times the current count, plus the slack (for a
+      // lower count, judged after its warm-up only).
+      const bool hopeless_warm = !slow_warm_ && phase_seconds_ > kAbort * base_ * double(phase_steps_) + kAbortSlack;
+      if (!warm) {
+        if (hopeless_warm) next_phase(threads);
+        return;
+      }
+      ++measured_steps_;
+      Window& w = windows_[pos_];
+      if (!rebuilt) w.add(seconds);
+      // (after kMeasureSteps steps and kWarmSeconds, a mean kLose times the current's cannot
+      // come back under it less the margin: an idle machine's one-thread probe stops there)
+      const bool losing = w.n >= kMeasureSteps && w.sum >= kWarmSeconds && w.mean() > kLose * base_;
+      const bool hopeless = hopeless_warm || losing || (w.n > 0 && w.sum > kAbort * base_ * double(w.n) + kAbortSlack);
+      // (a cap, should most steps rebuild: move on with what was measured)
+      if (w.full() || hopeless || measured_steps_ >= 8 * (long(w.n) + long(kMeasureSteps))) next_phase(threads);
       return;
     }
     if (threads != current_) return;
-    if (recent_.size() == kRecent) recent_.erase(recent_.begin());
+    ++steady_steps_;
+    // (rebuilds, and the first kWarmSeconds after a probe, while the threads settle)
+    if (rebuilt || clock_ - last_end_ < kWarmSeconds) return;
+    if (recent_.size() == kKeep) recent_.erase(recent_.begin());
     recent_.push_back(seconds);
   }
 
   int current() const { return current_; }
+  long long probes() const { return probes_; }
+  double period() const { return period_; }
+  bool probing() const { return probing_; }
 
  private:
-  static constexpr std::size_t kRecent = 32;
-  static constexpr int kProbeSteps = 6;      // the first two are warm-up
-  static constexpr long long kFirstProbe = 32, kPeriod = 512, kMaxPeriod = 8192;
-
-  static double median(std::vector<double> v) {
-    if (v.empty()) return 0.0;
-    std::nth_element(v.begin(), v.begin() + long(v.size() / 2), v.end());
-    return v[v.size() / 2];
+  struct Window {
+    std::size_t n = 0;
+    double sum = 0.0;
+    void add(double s) { ++n; sum += s; }
+    bool full() const { return n >= kMeasureSteps && sum >= kMeasureSeconds; }
+    double mean() const { return n ? sum / double(n) : 0.0; }
+  };
+  // The mean of the latest recent steps, over one window (or all there are).
+  Window latest() const {
+    Window w;
+    for (auto it = recent_.rbegin(); it != recent_.rend() && !w.full(); ++it) w.add(*it);
+    return w;
   }
-  void finish_probe() {
-    double best = median(recent_);
-    int best_t = current_;
-    for (std::size_t c = 0; c < candidates_.size(); ++c) {
-      auto& v = probe_times_[c];
-      if (int(v.size()) < kProbeSteps) continue;
-      const double m = median(std::vector<double>(v.begin() + 2, v.end()));
-      if (m < 0.95 * best) { best = m; best_t = candidates_[c]; }
+  void restart(int max_threads) {
+    max_ = max_threads;
+    candidates_.clear();
+    for (int t = max_threads; t >= 1; t /= 2) candidates_.push_back(t);
+    if (candidates_.back() != 1) candidates_.push_back(1);
+    current_ = max_threads;
+    recent_.clear();
+    probing_ = false;
+    period_ = 0.0;  // first probe: after kMeasureSteps steps
+    reference_ = 0.0;
+    steady_steps_ = 0;
+    last_end_ = clock_;
+  }
+  bool preempted() const {
+    if (current_ <= 1 || reference_ <= 0.0) return false;
+    Window w;  // the latest kPreemptSteps steps and kPreemptSeconds
+    for (auto it = recent_.rbegin(); it != recent_.rend() && !(w.n >= kPreemptSteps && w.sum >= kPreemptSeconds); ++it)
+      w.add(*it);
+    return w.n >= kPreemptSteps && w.sum >= kPreemptSeconds && w.mean() > kPreempt * reference_;
+  }
+  bool probe_due() const {
+    if (period_ == 0.0) return recent_.size() >= kMeasureSteps;
+    if (preempted()) return true;
+    return steady_steps_ >= kMinSteps && clock_ - last_end_ >= period_ && !recent_.empty();
+  }
+  void start_probe() {
+    base_ = latest().mean();  // the current count, over the latest window
+    if (!(base_ > 0.0)) return;
+    plan_.clear();
+    for (int t : candidates_)
+      if (t != current_) plan_.push_back(t);
+    windows_.assign(plan_.size(), {});
+    spent_.assign(plan_.size(), 0.0);
+    spent_steps_.assign(plan_.size(), 0);
+    pos_ = 0;
+    probing_ = true;
+    begin_phase(current_);
+  }
+  void begin_phase(int previous_threads) {
+    phase_steps_ = measured_steps_ = 0;
+    phase_seconds_ = 0.0;
+    slow_warm_ = plan_[pos_] < previous_threads;
+  }
+  void next_phase(int threads) {
+    if (++pos_ < plan_.size()) return begin_phase(threads);
+    probing_ = false;
+    ++probes_;
+    int best = current_;
+    double best_m = base_;
+    for (std::size_t c = 0; c < plan_.size(); ++c) {
+      if (!windows_[c].full()) continue;  // (dropped)
+      const double m = windows_[c].mean();
+      if (m < (1.0 - kMargin) * base_ && m < best_m) { best = plan_[c]; best_m = m; }
     }
-    if (best_t != current_) {
-      current_ = best_t;
-      recent_.clear();
-      period_ = kPeriod;
-    } else {
-      period_ = std::min(kMaxPeriod, 2 * period_);
-    }
-    next_probe_ = steps_ + period_;
-    probe_index_ = -1;
+    const bool changed = best != current_;
+    current_ = best;
+    // Every candidate dropped as hopeless: back off faster (each such probe costs a step
+    // or two at up to 40x the current step time).
+    const bool all_dropped = std::none_of(windows_.begin(), windows_.end(), [](const Window& w) { return w.full(); });
+    period_ = changed || period_ == 0.0 ? kBasePeriod : std::min(kMaxPeriod, (all_dropped ? 4.0 : 2.0) * period_);
+    // What the probe cost beyond running the chosen count all along.
+    double excess = 0.0;
+    for (std::size_t c = 0; c < plan_.size(); ++c) excess += spent_[c] - double(spent_steps_[c]) * best_m;
+    period_ = std::max(period_, kPeriodPerProbe * excess);
+    reference_ = best_m;
+    recent_.clear();
+    steady_steps_ = 0;
+    last_end_ = clock_;
   }
 
   int max_ = 0, current_ = 1;
-  long long steps_ = 0, next_probe_ = 0, period_ = kPeriod;
-  int probe_index_ = -1;
+  long long probes_ = 0, steady_steps_ = 0;
+  double clock_ = 0.0, last_end_ = 0.0, period_ = 0.0, reference_ = 0.0, base_ = 0.0;
   std::vector<int> candidates_;
   std::vector<double> recent_;
-  std::vector<std::vector<double>> probe_times_;
+  // a probe: the other counts, measured in order, and their windows
+  bool probing_ = false, slow_warm_ = false;
+  std::vector<int> plan_;
+  std::vector<Window> windows_;
+  std::vector<double> spent_;            // time and steps of each candidate, warm-up included
+  std::vector<long long> spent_steps_;
+  std::size_t pos_ = 0;
+  long long phase_steps_ = 0, measured_steps_ = 0;
+  double phase_seconds_ = 0.0;
 };
 
 }  // namespace powdem::dem
