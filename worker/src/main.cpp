@@ -47,14 +47,8 @@ int main(int argc, char** argv) {
     spdlog::error("--max-replica-memory: {}", e.what());
     return daemon::kExitUsage;
   }
-  try {
-    const double bytes = io::parse_bytes(max_checkpoint);
-    if (!(bytes >= 1)) throw std::invalid_argument("must be at least 1 byte, got " + max_checkpoint);
-    options.max_checkpoint_bytes = static_cast<std::size_t>(bytes);
-  } catch (const std::invalid_argument& e) {
-    spdlog::error("--max-checkpoint-bytes: {}", e.what());
-    return daemon::kExitUsage;
-  }
+  if (const auto limit = daemon::parse_checkpoint_limit(max_checkpoint)) options.max_checkpoint_bytes = *limit;
+  else return daemon::kExitUsage;
   options.argv.assign(argv, argv + argc);
   options.heartbeat_s = common.heartbeat_s();
   if (const auto error = daemon::check_curve_files(key_file, "--key", server_key_file, "--server-key"); !error.empty()) {

@@ -1,4 +1,5 @@
 #include "powdem/daemon/daemon.hpp"
+#include "powdem/io/cost_estimate.hpp"
 
 #include <csignal>
 #include <spdlog/spdlog.h>
@@ -46,6 +47,17 @@ std::string check_curve_files(const std::string& key_file, const std::string& ke
 std::optional<proto::KeyPair> load_keypair(const std::string& file) {
   if (file.empty()) return std::nullopt;
   return proto::read_keypair(file);
+}
+
+std::optional<std::size_t> parse_checkpoint_limit(const std::string& text) {
+  try {
+    const double bytes = io::parse_bytes(text);
+    if (!(bytes >= 1)) throw std::invalid_argument("must be at least 1 byte, got " + text);
+    return static_cast<std::size_t>(bytes);
+  } catch (const std::invalid_argument& e) {
+    spdlog::error("--max-checkpoint-bytes: {}", e.what());
+    return std::nullopt;
+  }
 }
 
 }  // namespace powdem::daemon

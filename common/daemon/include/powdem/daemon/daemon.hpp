@@ -42,6 +42,10 @@ StopFlags& install_stop_signals();
 std::string check_curve_files(const std::string& key_file, const std::string& key_flag, const std::string& peer_file,
                               const std::string& peer_flag, bool required = false);
 
+// --max-checkpoint-bytes of both daemons: a size as io::parse_bytes reads it ("256MiB"), at
+// least one byte. The bytes, or std::nullopt after logging why (then exit kExitUsage).
+std::optional<std::size_t> parse_checkpoint_limit(const std::string& text);
+
 // The key pair in `file` (from `powdem keygen`), or std::nullopt when no file is given.
 // Throws std::runtime_error naming the file.
 std::optional<proto::KeyPair> load_keypair(const std::string& file);
