@@ -33,6 +33,20 @@ void Broker::turn(double timeout_s) {
   zmq::pollitem_t items[] = {{socket_.handle(), 0, ZMQ_POLLIN, 0}};
   const double wait = std::clamp(std::min(timeout_s, next_heartbeat_ - clock_()), 0.0, timeout_s);
   zmq::poll(items, 1, std::chrono::milliseconds(static_cast<long>(wait * 1000)));
+  // The coordinator itself did not run (SIGSTOP, a host swapping, a debugger) for longer than
+  // the poll and the last turn account for: it heard nobody in that time, so nobody's silence
+  // counts against them. Every worker gets a fresh liveness period from now, before the
+  // expiries below are judged; the messages queued meanwhile arrive over the next turns.
+  const double expiry_period = options_.heartbeat_s * options_.liveness;
+  if (last_turn_end_) {
+    const double stalled =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - *last_turn_end_).count() - wait;
+    if (stalled > 0.5 * expiry_period) {
+      spdlog::warn("coordinator did not run for {:.1f} s: worker liveness counted again from now", stalled);
+      const double now = clock_();
+      for (auto& [session, w] : workers_) w.expiry = std::max(w.expiry, now + expiry_period);
+    }
+  }
   // Drain what is there, bounded so timers still run under load.
   for (int n = 0; n < 1000 && (items[0].revents & ZMQ_POLLIN); ++n) {
     auto routed = proto::receive_routed(socket_);
@@ -60,6 +74,7 @@ void Broker::turn(double timeout_s) {
   } catch (const StoreError& e) {
     spdlog::error("store: {} (retried next turn)", e.what());
   }
+  last_turn_end_ = std::chrono::steady_clock::now();
 }
 
 void Broker::send(const std::string& peer, Command command, const std::string& job, json body) {

@@ -1,4 +1,5 @@
 #pragma once
+#include <chrono>
 // The coordinator: one single-threaded poll loop owning all broker state (ZeroMQ guide,
 // Paranoid Pirate + Majordomo). One ROUTER socket serves workers (who ask for work) and
 // clients (requests); leases and attempts live in the Store, worker liveness in memory.
@@ -101,6 +102,9 @@ class Broker {
   std::map<int, analysis::WeibullReference> weibull_references_;  // by sample size
   long long last_job_ = 0;  // round robin position over jobs
   double next_heartbeat_ = 0;
+  // When the previous turn ended, on the real steady clock (not clock_(), which tests inject
+  // and jump): the coordinator's own stalls are real time it did not run.
+  std::optional<std::chrono::steady_clock::time_point> last_turn_end_;
 };
 
 }  // namespace powdem::server

@@ -165,16 +165,16 @@ json crush_spec(double every) {
           {"seed", 4},
           {"checkpoint_every_seconds", every},
           {"sample", {{"packing_particles", 2000}}},
-          {"numerics", {{"preset", "fast"}, {"curve_points", 100}}},
-          {"crush", {{"strain_max", 0.2}}}};
+          {"numerics", {{"curve_points", 100}}},  // the default preset: ~4x the steps of "fast", so
+          {"crush", {{"strain_max", 0.2}}}};        // that a fast machine still takes 5+ checkpoints
 }
 
 TEST(CheckpointService, KilledCompactionWorkerIsResumedByTheNextToTheSameCurve) {
-  kill_and_resume(compact_spec(0.4), 0.4, "compact 8 x 100");
+  kill_and_resume(compact_spec(0.25), 0.25, "compact 8 x 100");
 }
 
 TEST(CheckpointService, KilledCrushWorkerIsResumedByTheNextToTheSameCurve) {
-  kill_and_resume(crush_spec(0.3), 0.3, "crush 500");
+  kill_and_resume(crush_spec(0.15), 0.15, "crush 500");
 }
 
 // A real checkpoint of another spec (another seed): `powdem sim --checkpoint-every`, killed
