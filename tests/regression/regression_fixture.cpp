@@ -1,6 +1,7 @@
 #include "regression_fixture.hpp"
 
 #include <cstdio>
+#include <cstdlib>
 #include "powdem/io/packing_cache.hpp"
 
 namespace powdem::regression {
@@ -16,6 +17,19 @@ std::string cache_dir() { return POWDEM_TEST_CACHE; }
 const scene::Packing& packing() {
   static const scene::Packing p = io::load_or_make_packing(packing_spec(), cache_dir());
   return p;
+}
+
+nlohmann::json compact_spec_json(int samples, int particles, double final_density) {
+  ::setenv("POWDEM_CACHE", cache_dir().c_str(), 1);
+  return nlohmann::json{{"test", "compact"},
+                        {"bond_state", "agglomerate"},
+                        {"diameter", 1e-7},
+                        {"particles", particles},
+                        {"seed", kSeed},
+                        {"sample", {{"packing_particles", kPackingParticles}}},
+                        {"numerics", {{"curve_points", 50}}},
+                        {"compact", {{"samples", samples}, {"final_density", final_density},
+                                     {"numerics", {{"inertial_number", 4e-3}}}}}};
 }
 
 scene::CrushSpec crush_spec(scene::BondState state, double diameter, double strain_max) {

@@ -3,6 +3,7 @@
 // samples from (cached under the build tree, the same entry run_replica uses through
 // $POWDEM_CACHE), the base crushing spec, and a one-line summary for the logs.
 #include <string>
+#include <nlohmann/json.hpp>
 #include "powdem/scene/crush.hpp"
 #include "powdem/scene/packing.hpp"
 
@@ -19,6 +20,11 @@ std::string cache_dir();
 
 // 500 particles, seed kSeed, MODEL.md defaults, from the test packing.
 scene::CrushSpec crush_spec(scene::BondState state, double diameter, double strain_max = 0.2);
+
+// The compaction job spec of the regression tier: `samples` agglomerates of `particles`
+// (100 nm, seed kSeed) cut from the test packing, 50 curve points, inertial number 4e-3, to
+// `final_density`. Points $POWDEM_CACHE at the test cache, where run_replica reads the packing.
+nlohmann::json compact_spec_json(int samples, int particles, double final_density);
 
 // Mean stress of the last `fraction` of the curve.
 double end_stress(const scene::CrushResult& r, double fraction = 0.05);

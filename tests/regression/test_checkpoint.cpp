@@ -31,18 +31,6 @@ json crush_json(const std::string& bond_state, double strain_max) {
               {"sample", {{"packing_particles", regression::kPackingParticles}}}};
 }
 
-json compact_json(double final_density) {
-  ::setenv("POWDEM_CACHE", regression::cache_dir().c_str(), 1);
-  return json{{"test", "compact"},
-              {"bond_state", "agglomerate"},
-              {"diameter", 1e-7},
-              {"particles", 100},
-              {"seed", regression::kSeed},
-              {"sample", {{"packing_particles", regression::kPackingParticles}}},
-              {"numerics", {{"curve_points", 50}}},
-              {"compact", {{"samples", 8}, {"final_density", final_density}, {"numerics", {{"inertial_number", 4e-3}}}}}};
-}
-
 // result.json without its timings (wall and CPU seconds, throughput).
 json without_timings(json r) {
   for (const char* k : {"wall_seconds", "particle_steps_per_second"}) r.erase(k);
@@ -149,7 +137,7 @@ TEST(CrushCheckpoint, AggregateBreakingBridgesResumesBitForBit) { crush_round_tr
 // at the start of the compaction stage (the packed volume element) and one mid-compaction
 // both continue to the uninterrupted result.
 TEST(CompactCheckpoint, PackedAndMidCompactionResumeBitForBit) {
-  const json spec = compact_json(0.4);
+  const json spec = regression::compact_spec_json(8, 100, 0.4);
   const io::ReplicaOutput ref = io::run_replica(spec, {});
   const long long steps = ref.result.at("steps").get<long long>();
   ASSERT_GT(steps, 1000);
@@ -197,7 +185,7 @@ TEST(CrushCheckpoint, CheckpointOfAnotherSpecIsRefused) {
   json other_strain = spec;
   other_strain["crush"]["strain_max"] = 0.02;
   EXPECT_NE(resume_error(other_strain, bytes).find("another spec"), std::string::npos);
-  const json compact = compact_json(0.4);
+  const json compact = regression::compact_spec_json(8, 100, 0.4);
   EXPECT_NE(resume_error(compact, bytes).find("'crush' replica"), std::string::npos) << resume_error(compact, bytes);
   auto damaged = bytes;
   damaged[damaged.size() / 3] ^= 0x01;

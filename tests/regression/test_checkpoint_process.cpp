@@ -27,16 +27,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-json spec_json() {
-  return json{{"test", "compact"},
-              {"bond_state", "agglomerate"},
-              {"diameter", 1e-7},
-              {"particles", 100},
-              {"seed", regression::kSeed},
-              {"sample", {{"packing_particles", regression::kPackingParticles}}},
-              {"numerics", {{"curve_points", 50}}},
-              {"compact", {{"samples", 8}, {"final_density", 0.45}, {"numerics", {{"inertial_number", 4e-3}}}}}};
-}
+json spec_json() { return regression::compact_spec_json(8, 100, 0.45); }
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);

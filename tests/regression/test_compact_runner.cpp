@@ -21,19 +21,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-json compact_json(int samples, int particles, double final_density) {
-  // run_replica reads its packing from $POWDEM_CACHE: the test packing (same spec).
-  ::setenv("POWDEM_CACHE", regression::cache_dir().c_str(), 1);
-  return json{{"test", "compact"},
-              {"bond_state", "agglomerate"},
-              {"diameter", 1e-7},
-              {"particles", particles},
-              {"seed", regression::kSeed},
-              {"sample", {{"packing_particles", regression::kPackingParticles}}},
-              {"numerics", {{"curve_points", 50}}},
-              {"compact", {{"samples", samples}, {"final_density", final_density}, {"numerics", {{"inertial_number", 4e-3}}}}}};
-}
-
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::ostringstream s;
@@ -46,7 +33,7 @@ std::string slurp(const fs::path& p) {
 TEST(CompactRunner, ResultCurveAndSnapshotsAgree) {
   const fs::path dir = fs::temp_directory_path() / ("powdem-compact-runner-" + std::to_string(::getpid()));
   fs::remove_all(dir);
-  json spec = compact_json(8, 100, 0.45);
+  json spec = regression::compact_spec_json(8, 100, 0.45);
   spec["compact"]["snapshot_densities"] = {0.4};
   double last_strain = 0.0, strain_max = 0.0;
   long long calls = 0;
@@ -112,7 +99,7 @@ TEST(CompactRunner, ResultCurveAndSnapshotsAgree) {
 
 TEST(CompactRunner, SameSpecSameCurve) {
   // A tiny cell (4 samples of 50, density 0.2 -> 0.3): the same curve bit for bit.
-  json spec = compact_json(4, 50, 0.3);
+  json spec = regression::compact_spec_json(4, 50, 0.3);
   spec["compact"]["packing_density"] = 0.2;
   const auto a = io::run_replica(spec, {});
   const auto b = io::run_replica(spec, {});
@@ -130,9 +117,9 @@ TEST(CompactRunner, BadSpecsNameTheField) {
     }
     return "no error";
   };
-  json spec = compact_json(1, 100, 0.45);  // one sample would touch its own periodic image
+  json spec = regression::compact_spec_json(1, 100, 0.45);  // one sample would touch its own periodic image
   EXPECT_EQ(error_of(spec), "/compact/samples: must be >= 2 (minimum), got 1");
-  spec = compact_json(8, 100, 0.45);
+  spec = regression::compact_spec_json(8, 100, 0.45);
   spec["compact"]["final_density"] = 0.2;
   EXPECT_NE(error_of(spec).find("/compact/final_density"), std::string::npos);
 }

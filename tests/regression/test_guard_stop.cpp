@@ -36,15 +36,9 @@ json strong_aggregate(double max_overlap, double loading_rate = 0.0) {
 }
 
 json small_compaction(double max_overlap) {
-  ::setenv("POWDEM_CACHE", regression::cache_dir().c_str(), 1);
-  return json{{"test", "compact"},
-              {"bond_state", "agglomerate"},
-              {"diameter", 1e-7},
-              {"particles", 100},
-              {"seed", regression::kSeed},
-              {"numerics", {{"curve_points", 50}, {"max_overlap", max_overlap}}},
-              {"sample", {{"packing_particles", regression::kPackingParticles}}},
-              {"compact", {{"samples", 8}, {"final_density", 0.4}, {"numerics", {{"inertial_number", 4e-3}}}}}};
+  json s = regression::compact_spec_json(8, 100, 0.4);
+  s["numerics"]["max_overlap"] = max_overlap;
+  return s;
 }
 
 std::vector<std::string> rows(const std::string& csv) {
