@@ -69,8 +69,6 @@ struct RunOptions {
   std::string out_dir;  // default ./powdem-job-ID
 };
 int cmd_run(const RunOptions& options);
-int cmd_sim(const std::string& spec_file, const std::string& out_dir, const std::string& sample, int threads,
-            long long replica);
 int cmd_keygen(const std::string& base, bool force = false);
 
 // Reads and checks a job spec file (commands.cpp). ClientError(kBadSpec) naming the file once:

@@ -13,17 +13,6 @@
 
 namespace powdem::client {
 
-int cmd_sim(const std::string& spec_file, const std::string& out_dir, const std::string& sample, int threads,
-            long long replica) {
-  SimOptions o;
-  o.spec_file = spec_file;
-  o.out_dir = out_dir;
-  o.sample = sample;
-  o.threads = threads;
-  o.replica = replica;
-  return cmd_sim(o);
-}
-
 int cmd_sim(const SimOptions& o) {
   if ((o.checkpoint_every > 0.0 || o.resume) && o.out_dir.empty())
     throw ClientError(kUsage, "--checkpoint-every and --resume need --out DIR (the checkpoint is DIR/checkpoint.bin)");
