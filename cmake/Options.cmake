@@ -3,9 +3,18 @@ add_library(powdem_options INTERFACE)
 target_compile_features(powdem_options INTERFACE cxx_std_20)
 # -O3 with -march=x86-64-v2 would be faster still but is not portable to every CI host;
 # -fno-math-errno lets sqrt inline without changing IEEE results (determinism kept).
+# -ffp-contract=off: no fused multiply-add where the target has one (POWDEM_NATIVE), so
+# that every inlined copy of a contact law rounds alike and results stay bitwise the same
+# for every thread count (without it GCC may fuse differently in the boundary-pair and the
+# owned-pair phases). No effect on the default x86-64 target, which has no FMA.
 target_compile_options(powdem_options INTERFACE
   $<$<CONFIG:Release>:-O3>
-  -fno-math-errno)
+  -fno-math-errno -ffp-contract=off)
+# Eigen's SSE2 code for 3-vectors splits each into a packet of 2 and a scalar and shuffles
+# between them; plain scalar code runs the engine's force pass 13 % faster on the same
+# instruction count (docs/BENCHMARKS.md, issue 12). Defined for every target, so that
+# every translation unit sees the same Eigen types.
+target_compile_definitions(powdem_options INTERFACE EIGEN_DONT_VECTORIZE)
 option(POWDEM_NATIVE "Tune for the build machine (-march=native)" OFF)
 if(POWDEM_NATIVE)
   target_compile_options(powdem_options INTERFACE -march=native)

@@ -164,8 +164,9 @@ void System::Impl::partition_threads(int threads) {
 }
 
 // One pair's kinematics, evaluator dispatch and result. Built inside the parallel region
-// (a thread-local value holding raw pointers), so that the compiler keeps the pointers in
-// registers across the byte stores to `touching`.
+// and copied by value into each phase function, with raw pointers: a local value whose
+// address does not escape cannot be aliased by the kernel's stores, so the compiler keeps
+// its constants and pointers in registers across the byte stores to `touching`.
 template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
 struct PairKernel {
   HertzMindlinContact<Adh, Fric> contact;
@@ -183,64 +184,103 @@ struct PairKernel {
   const double* __restrict inv_R_star;
   const double* __restrict bridge_damping;
   std::uint8_t* __restrict touching;
-  PairHistory* history;
+  PairHistory::View history;
   double h_dt;
   Vec3 strain_rate;        // periodic cells: the affine field's gradient (diagonal)
   bool affine;             // strain_rate != 0
 
-  // Pair k: its result (force on i, torques on i and j) and history; false if not touching.
-  [[gnu::always_inline]] bool operator()(std::size_t k, ThreadResults& my, Vec3& Fi, Vec3& Ti, Vec3& Tj) const {
-    const std::uint32_t i = I[k], j = J[k];
-    const Vec3 dx = Per ? domain->separation(X[i], X[j]) : Vec3(X[j] - X[i]);
-    const double d2 = dx.squaredNorm();
-    const double ri = Rad[i], rj = Rad[j], rsum = ri + rj;
-    BridgeState state = BridgeState::None;
-    if constexpr (Bond) state = history->bridge[k];
-    // Pairs not in contact leave their force slots stale: the sums skip them.
-    if (state == BridgeState::None && d2 >= rsum * rsum) {
-      if constexpr (Fric) history->tangential[k].setZero();
-      touching[k] = 0;
-      return false;
-    }
+  // The pair's kinematics from its separation dx = x_j - x_i (d2 = |dx|^2), the
+  // velocities and spins of its ends and R*, m*. Shared by the scalar and the batched
+  // paths, so that both do the same arithmetic in the same order (bitwise the same).
+  [[gnu::always_inline]] PairKinematics kinematics(const Vec3& dx, double d2, double ri, double rj, double Rs,
+                                                   double ms, const Vec3& Vi, const Vec3& Vj, const Vec3& Wi,
+                                                   const Vec3& Wj) const {
     PairKinematics g;
     g.d = std::sqrt(d2);
     g.n = dx * (1.0 / g.d);
-    g.h = rsum - g.d;
-    g.R_star = R_star[k];
-    g.m_star = m_star[k];
+    g.h = (ri + rj) - g.d;
+    g.R_star = Rs;
+    g.m_star = ms;
     g.dt = h_dt;
-    const double arm_i = ri - 0.5 * g.h, arm_j = rj - 0.5 * g.h;  // a_i + a_j = d
-    // guard: Hertz overlap, or bridge compression from its reference distance
-    my.worst.offer((state == BridgeState::None ? g.h : (Bond ? history->ref_distance[k] - g.d : g.h)) / std::min(ri, rj), k);
+    g.arm_i = ri - 0.5 * g.h;  // a_i + a_j = d
+    g.arm_j = rj - 0.5 * g.h;
     // Relative velocity of i's contact point with respect to j's.
-    Vec3 vrel = V[i] - V[j];
+    Vec3 vrel = Vi - Vj;
     // The cell's affine field u = D x moves i relative to j at D (x_i - x_j) = -D dx.
     if constexpr (Per)
       if (affine) vrel -= strain_rate.cwiseProduct(dx);
-    if constexpr (Rot) vrel += (arm_i * W[i] + arm_j * W[j]).cross(g.n);
+    if constexpr (Rot) vrel += (g.arm_i * Wi + g.arm_j * Wj).cross(g.n);
     g.vn = vrel.dot(g.n);
     g.vt = vrel - g.vn * g.n;
     if constexpr (Rot) {
-      g.spin_dt = 0.5 * (W[i] + W[j]).dot(g.n) * h_dt;
-      g.wrel = W[i] - W[j];
+      g.spin_dt = 0.5 * (Wi + Wj).dot(g.n) * h_dt;
+      if constexpr (Bond) g.wrel = Wi - Wj;
     }
-    // One evaluator per bridge state; the result is built in place (no copy).
-    const PairResult r =
-        !Bond || state == BridgeState::None ? contact(g, history->tangential[k])
-        : state == BridgeState::Intact      ? intact(g, *history, k, bridge_damping[k], inv_R_star[k])
-                                            : broken(g, *history, k);
-    if (!r.touching) {
+    return g;
+  }
+
+  // A touching pair without a bridge (no moment, no break): force on i, torques on i and j.
+  [[gnu::always_inline]] void contact_force(const PairKinematics& g, Vec3& spring, Vec3& Fi, Vec3& Ti, Vec3& Tj) const {
+    const ContactForce r = contact(g, spring);
+    if constexpr (Fric) {
+      Fi = -r.N * g.n + r.T;
+      if constexpr (Rot) {
+        const Vec3 nxT = g.n.cross(r.T);
+        Ti = g.arm_i * nxT;
+        Tj = g.arm_j * nxT;
+      }
+    } else {
+      Fi = -r.N * g.n;
+      if constexpr (Rot) { Ti.setZero(); Tj.setZero(); }
+    }
+  }
+
+  // Separation of pair (i, j), minimum image in periodic cells.
+  [[gnu::always_inline]] Vec3 separation(std::uint32_t i, std::uint32_t j) const {
+    return Per ? domain->separation(X[i], X[j]) : Vec3(X[j] - X[i]);
+  }
+
+  // Pair k = (i, j): its result (force on i, torques on i and j) and history; false if
+  // not touching.
+  [[gnu::always_inline]] bool operator()(std::size_t k, std::uint32_t i, std::uint32_t j, ThreadResults& my, Vec3& Fi,
+                                         Vec3& Ti, Vec3& Tj) const {
+    const Vec3 dx = separation(i, j);
+    const double d2 = dx.squaredNorm();
+    const double ri = Rad[i], rj = Rad[j], rsum = ri + rj;
+    BridgeState state = BridgeState::None;
+    if constexpr (Bond) state = history.bridge[k];
+    // Pairs not in contact leave their force slots stale: the sums skip them.
+    if (state == BridgeState::None && d2 >= rsum * rsum) {
+      if constexpr (Fric) history.tangential[k].setZero();
       touching[k] = 0;
       return false;
     }
-    if constexpr (Bond)
-      if (r.broke != BreakMode::None) my.breaks.push_back({k, r.broke});
-    touching[k] = 1;
-    Fi = -r.N * g.n + r.T;
-    if constexpr (Rot) {
-      const Vec3 nxT = g.n.cross(r.T);
-      Ti = arm_i * nxT + r.M;
-      Tj = arm_j * nxT - r.M;
+    const Vec3 zero = Vec3::Zero();
+    const PairKinematics g = kinematics(dx, d2, ri, rj, R_star[k], m_star[k], V[i], V[j], Rot ? W[i] : zero,
+                                        Rot ? W[j] : zero);
+    // guard: Hertz overlap, or bridge compression from its reference distance
+    my.worst.offer((state == BridgeState::None ? g.h : (Bond ? history.ref_distance[k] - g.d : g.h)) / std::min(ri, rj), k);
+    if (!Bond || state == BridgeState::None) {
+      contact_force(g, history.tangential[k], Fi, Ti, Tj);
+      touching[k] = 1;
+      return true;
+    }
+    if constexpr (Bond) {
+      // One evaluator per bridge state; the result is built in place (no copy).
+      const PairResult r = state == BridgeState::Intact ? intact(g, history, k, bridge_damping[k], inv_R_star[k])
+                                                        : broken(g, history, k);
+      if (!r.touching) {
+        touching[k] = 0;
+        return false;
+      }
+      if (r.broke != BreakMode::None) [[unlikely]] my.breaks.push_back({k, r.broke});
+      touching[k] = 1;
+      Fi = -r.N * g.n + r.T;
+      if constexpr (Rot) {
+        const Vec3 nxT = g.n.cross(r.T);
+        Ti = g.arm_i * nxT + r.M;
+        Tj = g.arm_j * nxT - r.M;
+      }
     }
     return true;
   }
@@ -277,19 +317,21 @@ struct PairSlots {
 
 // Phase 1: this thread's share of the boundary pairs, into their slots.
 template <bool Rot, class Kernel>
-[[gnu::flatten, gnu::noinline]] void boundary_pairs(const Kernel& compute, const ThreadPartition& tp, int tid,
+[[gnu::flatten, gnu::noinline]] void boundary_pairs(const Kernel& kernel, const ThreadPartition& tp, int tid,
                                                     ThreadResults& my, const PairSlots& out) {
+  const Kernel compute = kernel;  // a local copy: see PairKernel
   for (std::size_t b = tp.boundary_begin[std::size_t(tid)]; b < tp.boundary_begin[std::size_t(tid) + 1]; ++b) {
     const std::size_t k = tp.boundary[b];
-    compute(k, my, out.pair_F[k], out.pair_Ti[k], out.pair_Tj[k]);
+    compute(k, compute.I[k], compute.J[k], my, out.pair_F[k], out.pair_Ti[k], out.pair_Tj[k]);
   }
 }
 
 // Phase 2: the owned particles' sums in pair order: the boundary contributions they
 // receive (all from earlier ranges), then the owned pairs in order.
 template <bool Rot, class Kernel>
-[[gnu::flatten, gnu::noinline]] void own_pairs(const Kernel& compute, const ThreadPartition& tp, int tid, ThreadResults& my,
+[[gnu::flatten, gnu::noinline]] void own_pairs(const Kernel& kernel, const ThreadPartition& tp, int tid, ThreadResults& my,
                                                const PairSlots& out) {
+  const Kernel compute = kernel;  // a local copy: see PairKernel
   Vec3* const Fp = out.Fp;
   Vec3* const Tp = out.Tp;
   const std::size_t pb = tp.particle_begin[std::size_t(tid)], pe = tp.particle_begin[std::size_t(tid) + 1];
@@ -315,7 +357,7 @@ template <bool Rot, class Kernel>
       continue;
     }
     Vec3 Fi, Ti, Tj;
-    if (!compute(k, my, Fi, Ti, Tj)) continue;
+    if (!compute(k, i, j, my, Fi, Ti, Tj)) continue;
     out.pair_F[k] = Fi;  // for virial_stress()
     Fp[i] += Fi;
     Fp[j] -= Fi;
@@ -341,58 +383,93 @@ struct ParticleFinish {
   bool kick, check_domain, freeze;
   double esc2;  // (escape_speed_limit x wave speed)^2 = limit^2 E V / m
 
+  // A platen's plane and contact arrays, copied into locals per pass.
+  struct Plane {
+    Vec3 point, normal, velocity;
+    std::uint8_t* touching;
+    Vec3 *tangential, *force, *torque;
+  };
+
+  // Particle q touching platen s at overlap h: its contact force and torque, added to F, T.
+  // Out of line, so that the particle loop (most particles touch no platen) stays small.
+  template <bool Rot>
+  [[gnu::noinline]] void platen_contact(const Plane& pl, std::size_t s, std::size_t q, double h, Vec3& F, Vec3& T,
+                                        ThreadResults& my) const {
+    const double rq = p.r[q];
+    pl.touching[q] = 1;
+    my.platen_touching[s].push_back(std::uint32_t(q));
+    my.platen_worst[s] = std::max(my.platen_worst[s], h / rq);
+    const Vec3 n = -pl.normal;  // from the particle towards the platen
+    const double arm = rq - h;
+    Vec3 vrel = p.v[q] - pl.velocity;
+    if constexpr (Rot) vrel += arm * p.w[q].cross(n);
+    const double vn = vrel.dot(n);
+    const Vec3 vt = vrel - vn * n;
+    const NormalResult nr = normal.force<true>(h, rq);
+    double Nf = nr.N;
+    if (beta > 0.0) Nf += damping_coefficient(beta, p.m[q], nr.k) * vn;
+    Vec3 Tc = Vec3::Zero();
+    if (friction) {
+      rotate_history(pl.tangential[q], n, Rot ? p.w[q].dot(n) * h_dt : 0.0);
+      mindlin(pl.tangential[q], vt, h_dt, nr.a, nr.N_rep);
+      Tc = pl.tangential[q];
+      if (beta > 0.0) Tc -= damping_coefficient(beta, p.m[q], mindlin.stiffness(nr.a)) * vt;
+    }
+    pl.force[q] = -Nf * n + Tc;
+    pl.torque[q] = Rot ? Vec3(arm * n.cross(Tc)) : Vec3::Zero();
+    F += pl.force[q];
+    T += pl.torque[q];
+  }
+
   template <bool Rot>
   [[gnu::flatten, gnu::noinline]] void run(std::size_t pb, std::size_t pe, ThreadResults& my) const {
+    // Raw pointers and the platens' planes in locals: the byte stores to the touching flags
+    // would otherwise make the compiler reload every vector's data pointer per particle.
+    Vec3* __restrict const X = p.x.data();
+    Vec3* __restrict const Vv = p.v.data();
+    Vec3* __restrict const Wv = p.w.data();
+    Vec3* __restrict const Fv = p.f.data();
+    Vec3* __restrict const Tv = p.t.data();
+    const double* __restrict const Rv = p.r.data();
+    const double* __restrict const Mv = p.m.data();
+    const double* __restrict const inv_m = p.inv_m.data();
+    const double* __restrict const inv_I = p.inv_I.data();
+    const std::uint8_t* __restrict const frz = frozen.data();
     const std::size_t nplat = platens.size();
+    Plane pls[std::size(ThreadResults{}.platen_worst)];
+    for (std::size_t s = 0; s < nplat; ++s)
+      pls[s] = {platens[s].point, platens[s].normal, platens[s].velocity, contacts[s].touching.data(),
+                contacts[s].tangential.data(), contacts[s].force.data(), contacts[s].torque.data()};
     for (std::size_t q = pb; q < pe; ++q) {
-      Vec3 F = p.f[q];
+      Vec3 F = Fv[q];
       Vec3 T = Vec3::Zero();
-      if constexpr (Rot) T = p.t[q];
+      if constexpr (Rot) T = Tv[q];
+      const Vec3 xq = X[q];
+      const double rq = Rv[q];
       for (std::size_t s = 0; s < nplat; ++s) {
-        const Platen& pl = platens[s];
-        PlatenContacts& pc = contacts[s];
-        const double gap = (p.x[q] - pl.point).dot(pl.normal);
-        const double h = p.r[q] - gap;
+        const Plane& pl = pls[s];
+        const double gap = (xq - pl.point).dot(pl.normal);
+        const double h = rq - gap;
         if (h < 0.0) {
-          if (pc.touching[q]) { pc.tangential[q].setZero(); pc.force[q].setZero(); pc.torque[q].setZero(); pc.touching[q] = 0; }
+          if (pl.touching[q]) [[unlikely]] {
+            pl.tangential[q].setZero(); pl.force[q].setZero(); pl.torque[q].setZero(); pl.touching[q] = 0;
+          }
           continue;
         }
-        pc.touching[q] = 1;
-        my.platen_touching[s].push_back(std::uint32_t(q));
-        my.platen_worst[s] = std::max(my.platen_worst[s], h / p.r[q]);
-        const Vec3 n = -pl.normal;  // from the particle towards the platen
-        const double arm = p.r[q] - h;
-        Vec3 vrel = p.v[q] - pl.velocity;
-        if constexpr (Rot) vrel += arm * p.w[q].cross(n);
-        const double vn = vrel.dot(n);
-        const Vec3 vt = vrel - vn * n;
-        const NormalResult nr = normal.force<true>(h, p.r[q]);
-        double Nf = nr.N;
-        if (beta > 0.0) Nf += damping_coefficient(beta, p.m[q], nr.k) * vn;
-        Vec3 Tc = Vec3::Zero();
-        if (friction) {
-          rotate_history(pc.tangential[q], n, Rot ? p.w[q].dot(n) * h_dt : 0.0);
-          mindlin(pc.tangential[q], vt, h_dt, nr.a, nr.N_rep);
-          Tc = pc.tangential[q];
-          if (beta > 0.0) Tc -= damping_coefficient(beta, p.m[q], mindlin.stiffness(nr.a)) * vt;
-        }
-        pc.force[q] = -Nf * n + Tc;
-        pc.torque[q] = Rot ? Vec3(arm * n.cross(Tc)) : Vec3::Zero();
-        F += pc.force[q];
-        T += pc.torque[q];
+        platen_contact<Rot>(pl, s, q, h, F, T, my);
       }
-      p.f[q] = F;
-      if (kick) p.v[q] += half * p.inv_m[q] * F;
+      Fv[q] = F;
+      if (kick) Vv[q] += half * inv_m[q] * F;
       if constexpr (Rot) {
-        p.t[q] = T;
-        if (kick) p.w[q] += half * p.inv_I[q] * T;
+        Tv[q] = T;
+        if (kick) Wv[q] += half * inv_I[q] * T;
       }
-      const double probe = p.x[q].sum() + p.v[q].sum() + p.w[q].sum();
-      if (!std::isfinite(probe)) {
+      const double probe = xq.sum() + Vv[q].sum() + Wv[q].sum();
+      if (!std::isfinite(probe)) [[unlikely]] {
         my.first_bad = std::min(my.first_bad, q);
-      } else if (check_domain && !frozen[q] && !domain.inside(p.x[q])) {
-        const double r3 = p.r[q] * p.r[q] * p.r[q];
-        if (freeze && p.v[q].squaredNorm() * p.m[q] < esc2 * r3) ++my.leaving;
+      } else if (check_domain && !frz[q] && !domain.inside(xq)) [[unlikely]] {
+        const double r3 = rq * rq * rq;
+        if (freeze && Vv[q].squaredNorm() * Mv[q] < esc2 * r3) ++my.leaving;
         else my.first_bad = std::min(my.first_bad, q);
       }
     }
@@ -465,12 +542,12 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     if (!error) {
       const ThreadPartition& tp = partition;
       const PairKernel<Adh, Fric, Bond, Rot, Per> compute{
-          {c.pair_normal, c.pair_tangential, c.damping, c.tangential_damping_ratio},
+          {c.pair_normal, c.pair_tangential, 2.0 * c.damping, c.tangential_damping_ratio},
           {c.bridge, c.damping, c.bridge_tangential_damping_ratio},
           {c.bridge, c.pair_normal, c.pair_tangential, c.damping},
           &domain, p.x.data(), p.v.data(), p.w.data(), p.r.data(),
           pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
-          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), &history, h_dt,
+          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), history.view(), h_dt,
           strain_rate, strain_rate != Vec3::Zero()};
       const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), pairs.torque_on_i.data(),
                             pairs.torque_on_j.data(), pairs.touching.data()};

@@ -20,14 +20,23 @@ struct PairKinematics {
   double m_star = 0.0;     // reduced mass
   double vn = 0.0;         // normal relative velocity, > 0 approaching
   Vec3 vt;                 // tangential velocity of i's contact point relative to j's
-  Vec3 wrel;               // w_i - w_j (rotations on)
+  Vec3 wrel;               // w_i - w_j (rotations and bonds on)
   double spin_dt = 0.0;    // mean spin of the pair about n times dt (rotations on)
   double dt = 0.0;         // time over which the history advances
+  double arm_i = 0.0;      // lever arms from the centres to the contact point (a_i + a_j = d)
+  double arm_j = 0.0;
 };
 
-// What a pair exerts: normal force N (compression positive) and tangential force T on i,
-// i.e. F_i = -N n + T; contact moment M on i (on j: -M); touching false when the pair is
-// not in contact (its force slots are left stale); broke: a bridge failed this step.
+// What a touching pair without a bridge exerts: normal force N (compression positive) and
+// tangential force T on i, i.e. F_i = -N n + T (no contact moment).
+struct ContactForce {
+  double N = 0.0;
+  Vec3 T;                  // set only with friction
+};
+
+// What a bridge pair exerts: N and T as above, contact moment M on i (on j: -M);
+// touching false when the pair is not in contact (its force slots are left stale); broke:
+// a bridge failed this step.
 struct PairResult {
   double N = 0.0;
   Vec3 T = Vec3::Zero();
@@ -37,20 +46,22 @@ struct PairResult {
 };
 
 // A touching pair without a bridge: Hertz + DMT normal law (Eq. 1-2), Mindlin tangential
-// spring with the Coulomb limit on the repulsive part (Eq. 3), viscous damping.
+// spring with the Coulomb limit on the repulsive part (Eq. 3), viscous damping. The laws
+// are held by value: the kernel's stores through force pointers cannot alias them, so
+// their constants stay in registers.
 template <bool Adh, bool Fric>
 struct HertzMindlinContact {
-  const HertzDMT& normal;
-  const Mindlin& tangential;
-  double beta;             // damping ratio
+  HertzDMT normal;
+  Mindlin tangential;
+  double two_beta;         // 2 beta of c = 2 beta sqrt(m* k); 0: no damping
   double ct_over_cn;       // sqrt(k_t / k_n)
 
-  [[gnu::always_inline]] PairResult operator()(const PairKinematics& g, Vec3& spring) const {
-    PairResult r;
+  [[gnu::always_inline]] ContactForce operator()(const PairKinematics& g, Vec3& spring) const {
+    ContactForce r;
     const NormalResult nr = normal.force<Adh>(g.h, g.R_star);
-    r.N = nr.N;
-    const double c_n = beta > 0.0 ? damping_coefficient(beta, g.m_star, nr.k) : 0.0;
-    r.N += c_n * g.vn;
+    // c_n = damping_coefficient(beta, m*, k_n), with 2 beta folded
+    const double c_n = two_beta > 0.0 ? two_beta * std::sqrt(g.m_star * nr.k) : 0.0;
+    r.N = nr.N + c_n * g.vn;
     if constexpr (Fric) {
       rotate_history(spring, g.n, g.spin_dt);
       tangential(spring, g.vt, g.dt, nr.a, nr.N_rep);
@@ -65,12 +76,12 @@ struct HertzMindlinContact {
 // fracture check of Eq. 7; a bridge that fails carries nothing from this step on.
 template <bool Rot>
 struct IntactBridge {
-  const SolidBridge& bridge;
+  SolidBridge bridge;
   double beta;
   double ct_over_cn;       // sqrt(k_T / k_N)
 
   // c_n: the pair's bridge damping coefficient; inv_R: 1 / R*.
-  [[gnu::always_inline]] PairResult operator()(const PairKinematics& g, PairHistory& hist, std::size_t k,
+  [[gnu::always_inline]] PairResult operator()(const PairKinematics& g, const PairHistory::View& hist, std::size_t k,
                                                double c_n, double inv_R) const {
     PairResult r;
     const double R = g.R_star;
@@ -94,7 +105,7 @@ struct IntactBridge {
       r.M = MN * g.n + MT;
     }
     r.broke = bridge.check_squared(r.N, r.T.squaredNorm(), MN, MT.squaredNorm(), inv_R);
-    if (r.broke != BreakMode::None) {
+    if (r.broke != BreakMode::None) [[unlikely]] {
       r.N = 0.0; r.T.setZero(); r.M.setZero();
     } else if (beta > 0.0) {
       r.N += c_n * g.vn;
@@ -110,12 +121,12 @@ struct IntactBridge {
 // state goes Broken -> Resumed on contact and back (history cleared) on separation.
 template <bool Adh, bool Fric, bool Rot>
 struct BrokenBridge {
-  const SolidBridge& bridge;
-  const HertzDMT& normal;     // for the pull-off force
-  const Mindlin& tangential;
+  SolidBridge bridge;
+  HertzDMT normal;     // for the pull-off force
+  Mindlin tangential;
   double beta;
 
-  [[gnu::always_inline]] PairResult operator()(const PairKinematics& g, PairHistory& hist, std::size_t k) const {
+  [[gnu::always_inline]] PairResult operator()(const PairKinematics& g, const PairHistory::View& hist, std::size_t k) const {
     PairResult r;
     if (g.d > hist.ref_distance[k]) {
       if (hist.bridge[k] == BridgeState::Resumed) hist.separate(k);

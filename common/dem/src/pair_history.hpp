@@ -10,6 +10,29 @@
 namespace powdem::dem {
 
 struct PairHistory {
+  // The arrays as raw pointers, for the force kernel: the compiler keeps them in registers
+  // (a std::vector's data pointer must be reloaded after every byte store). The state
+  // changes a kernel makes go through here.
+  struct View {
+    Vec3* __restrict tangential;
+    BridgeState* __restrict bridge;      // the bridge fields: null without bonds
+    double* __restrict ref_distance;
+    Vec3* __restrict bending;
+    double* __restrict twisting;
+
+    // The elastic history (springs and rotations) back to zero.
+    void clear_springs(std::size_t k) const {
+      tangential[k].setZero();
+      bending[k].setZero();
+      twisting[k] = 0.0;
+    }
+    // A resumed contact on a broken bridge opened again (Resumed -> Broken).
+    void separate(std::size_t k) const {
+      bridge[k] = BridgeState::Broken;
+      clear_springs(k);
+    }
+  };
+
   // Mindlin contact: elastic tangential force on i; intact bridge: tangential displacement u_T.
   std::vector<Vec3> tangential;
   // Bridge fields, kept only with Physics::bonds.
@@ -47,6 +70,10 @@ struct PairHistory {
     for_each_field([&](auto field) { (this->*field).push_back((old.*field)[k]); });
   }
 
+  View view() {
+    return {tangential.data(), bonds ? bridge.data() : nullptr, bonds ? ref_distance.data() : nullptr,
+            bonds ? bending.data() : nullptr, bonds ? twisting.data() : nullptr};
+  }
   bool bonded(std::size_t k) const { return bonds && bridge[k] != BridgeState::None; }
   // A stress-free intact bridge at centre distance d.
   void form_bridge(std::size_t k, double d) {
@@ -60,17 +87,8 @@ struct PairHistory {
     ref_distance[k] = d;
     clear_springs(k);
   }
-  // A resumed contact on a broken bridge opened again (Resumed -> Broken).
-  void separate(std::size_t k) {
-    bridge[k] = BridgeState::Broken;
-    clear_springs(k);
-  }
   // The elastic history (springs and rotations) back to zero.
-  void clear_springs(std::size_t k) {
-    tangential[k].setZero();
-    bending[k].setZero();
-    twisting[k] = 0.0;
-  }
+  void clear_springs(std::size_t k) { view().clear_springs(k); }
 
  private:
   static Vec3 none(const std::vector<Vec3>&) { return Vec3::Zero(); }

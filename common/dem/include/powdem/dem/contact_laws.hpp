@@ -23,22 +23,31 @@ struct NormalResult {
 // spheres, E/(1-nu^2) against a rigid platen. Adhesion acts while h >= 0; without it
 // (Adhesion = false, a compile-time switch of the kernel) the pull-off is not computed.
 struct HertzDMT {
-  double E_star;  // contact modulus, Pa
-  double w;       // work of adhesion 2 gamma, J/m^2
+  double E_star = 0.0;  // contact modulus, Pa
+  double w = 0.0;       // work of adhesion 2 gamma, J/m^2
+  // The law's factors, folded once (the same products the equations write, in the same
+  // order, so the results are bit for bit those of the unfolded expressions):
+  double c_rep = 0.0;   // (4/3) E*: N_rep = c_rep a h
+  double c_k = 0.0;     // 2 E*: dN_rep/dh = c_k a
+  double c_pull = 0.0;  // 2 pi w: |N_DMT| = c_pull R*
+
+  HertzDMT() = default;
+  HertzDMT(double E_star_, double w_)
+      : E_star(E_star_), w(w_), c_rep((4.0 / 3.0) * E_star_), c_k(2.0 * E_star_), c_pull(2.0 * pi * w_) {}
 
   template <bool Adhesion>
-  NormalResult force(double h, double R_star) const {
+  [[gnu::always_inline]] NormalResult force(double h, double R_star) const {
     NormalResult out;
     const double a = std::sqrt(R_star * h);
     out.a = a;
-    out.N_rep = (4.0 / 3.0) * E_star * a * h;  // = (4/3) E* sqrt(R*) h^1.5
+    out.N_rep = c_rep * a * h;  // = (4/3) E* sqrt(R*) h^1.5
     out.k = stiffness(a);
     out.N = out.N_rep;
     if constexpr (Adhesion) out.N -= pull_off(R_star);
     return out;
   }
-  double stiffness(double a) const { return 2.0 * E_star * a; }  // dN_rep/dh = 2 E* a
-  double pull_off(double R_star) const { return 2.0 * pi * w * R_star; }  // |N_DMT|
+  double stiffness(double a) const { return c_k * a; }  // dN_rep/dh = 2 E* a
+  double pull_off(double R_star) const { return c_pull * R_star; }  // |N_DMT| = 2 pi w R*
   // Elastic (Hertz) energy stored at overlap h: integral of N_rep dh.
   double energy(double h, double R_star) const {
     return (8.0 / 15.0) * E_star * std::sqrt(R_star) * h * h * std::sqrt(h);
@@ -63,12 +72,17 @@ struct HertzDMT {
 // the current tangent plane. Coulomb limit |T| <= mu N_rep on the repulsive part only, so
 // a contact at equilibrium (N = 0) still carries friction (the "shifted Coulomb cone").
 struct Mindlin {
-  double G_star;
-  double mu;
+  double G_star = 0.0;
+  double mu = 0.0;
+  double c_kt = 0.0;  // 8 G*: k_t = c_kt a (folded once, as HertzDMT's factors)
+
+  Mindlin() = default;
+  Mindlin(double G_star_, double mu_) : G_star(G_star_), mu(mu_), c_kt(8.0 * G_star_) {}
+
   // v_t: tangential relative velocity of body 1's contact point w.r.t. body 2's.
   // Returns true if the contact slides.
-  bool operator()(Vec3& T, const Vec3& v_t, double dt, double a, double N_rep) const {
-    T -= 8.0 * G_star * a * dt * v_t;
+  [[gnu::always_inline]] bool operator()(Vec3& T, const Vec3& v_t, double dt, double a, double N_rep) const {
+    T -= c_kt * a * dt * v_t;
     const double limit = mu * (N_rep > 0.0 ? N_rep : 0.0);
     const double T2 = T.squaredNorm();
     if (T2 > limit * limit) {
@@ -77,7 +91,7 @@ struct Mindlin {
     }
     return false;
   }
-  double stiffness(double a) const { return 8.0 * G_star * a; }
+  double stiffness(double a) const { return c_kt * a; }
 };
 
 // The state machine of a pair's solid bridge (MODEL.md, Eq. 4-8): no bridge, intact,
