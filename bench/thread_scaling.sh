@@ -5,6 +5,10 @@
 # adaptive (the engine's default: it may run steps on fewer threads when it measures that to
 # be faster), each without and with --background-load (a child process keeps one core busy).
 # Median of REPEATS runs, the configurations alternated; the load average is printed.
+# A control row per scene, "2 x 1 independent": two one-thread runs started together as two
+# processes that share nothing, their rates summed. That is what the machine gives two
+# cores with no synchronisation at all: the ceiling of any two-thread speed-up here (on a
+# VM whose second core is shared with the host it is below 2x one thread).
 #   bench/thread_scaling.sh [BUILD_DIR] [STEPS] [REPEATS]
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -37,4 +41,19 @@ for scene in agglomerate aggregate; do
     done
   done
 done
+pss() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["particle_steps_per_second"])' "$1"; }
+tmp=$(mktemp -d)
+for scene in agglomerate aggregate; do
+  v=""
+  for _ in $(seq "$repeats"); do
+    "$bench" --scene "$scene" --threads 1 --thread-policy fixed --steps "$steps" --sample "$sample" --json > "$tmp/a.json" &
+    "$bench" --scene "$scene" --threads 1 --thread-policy fixed --steps "$steps" --sample "$sample" --json > "$tmp/b.json" &
+    wait
+    v+="$(python3 -c 'import sys; print(float(sys.argv[1]) + float(sys.argv[2]))' "$(pss "$tmp/a.json")" "$(pss "$tmp/b.json")") "
+  done
+  v=$(printf '%s\n' $v)
+  printf '| %s | no | 2 x 1 | independent processes (sum) | %.3g | %.3g | %.3g | - |\n' "$scene" \
+    "$(echo "$v" | median)" "$(echo "$v" | sort -g | head -1)" "$(echo "$v" | sort -g | tail -1)"
+done
+rm -rf "$tmp"
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"

@@ -7,9 +7,12 @@ target_compile_features(powdem_options INTERFACE cxx_std_20)
 # that every inlined copy of a contact law rounds alike and results stay bitwise the same
 # for every thread count (without it GCC may fuse differently in the boundary-pair and the
 # owned-pair phases). No effect on the default x86-64 target, which has no FMA.
+# -fno-trapping-math (no program here enables floating-point traps) lets the compiler
+# compute both sides of a branch, which vectorises the batched contact loop (forces.cpp);
+# it changes no result.
 target_compile_options(powdem_options INTERFACE
   $<$<CONFIG:Release>:-O3>
-  -fno-math-errno -ffp-contract=off)
+  -fno-math-errno -ffp-contract=off -fno-trapping-math)
 # Eigen's SSE2 code for 3-vectors splits each into a packet of 2 and a scalar and shuffles
 # between them; plain scalar code runs the engine's force pass 13 % faster on the same
 # instruction count (docs/BENCHMARKS.md, issue 12). Defined for every target, so that

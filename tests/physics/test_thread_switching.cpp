@@ -57,3 +57,44 @@ TEST(Determinism, ThreadCountSwitchedBetweenStepsKeepsTheOneThreadTrajectory) {
 }
 
 }  // namespace
+
+namespace {
+
+// Systems stepped inside a parallel loop over independent samples (as a compaction cell
+// prepares its samples, compact_cell.cpp) with two threads allowed: each engine region
+// then gets one thread. It used to hang: the pass sized its barrier by
+// omp_get_max_threads() (2) and waited for a second thread the nested region never had.
+// The samples' trajectories are those of the same systems stepped alone on one thread.
+TEST(Determinism, SystemsSteppedInsideAParallelLoopRunOnOneThreadEachAndKeepTheirTrajectory) {
+  const dem::Physics ph{true, true, false, true};
+  auto make = [&](int k) {
+    auto s = powdem::test::cluster(8, ph, 50e-9, 11 + k, 1.98, 5.0);
+    s.set_thread_policy({false});
+    return s;
+  };
+  omp_set_num_threads(1);
+  std::vector<std::vector<Vec3>> alone;
+  for (int k = 0; k < 2; ++k) {
+    auto s = make(k);
+    s.run(400);
+    alone.push_back(s.particles().x);
+  }
+  omp_set_num_threads(2);
+  std::vector<std::vector<Vec3>> nested(2);
+  std::vector<int> threads(2, 0);
+#pragma omp parallel for num_threads(2) schedule(static, 1)
+  for (int k = 0; k < 2; ++k) {
+    auto s = make(k);
+    s.run(400);
+    nested[std::size_t(k)] = s.particles().x;
+    threads[std::size_t(k)] = s.threads_last_step();
+  }
+  for (int k = 0; k < 2; ++k) {
+    EXPECT_EQ(threads[std::size_t(k)], 1) << "sample " << k;
+    ASSERT_EQ(alone[std::size_t(k)].size(), nested[std::size_t(k)].size());
+    for (std::size_t i = 0; i < alone[std::size_t(k)].size(); ++i)
+      ASSERT_EQ(alone[std::size_t(k)][i], nested[std::size_t(k)][i]) << "sample " << k << " particle " << i;
+  }
+}
+
+}  // namespace

@@ -18,6 +18,7 @@
 #include <exception>
 #include <limits>
 #include <sstream>
+#include <type_traits>
 #include <omp.h>
 #include "impl.hpp"
 #include "pair_evaluators.hpp"
@@ -169,6 +170,7 @@ void System::Impl::partition_threads(int threads) {
 // its constants and pointers in registers across the byte stores to `touching`.
 template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
 struct PairKernel {
+  static constexpr bool friction = Fric, bonds = Bond;
   HertzMindlinContact<Adh, Fric> contact;
   IntactBridge<Rot> intact;
   BrokenBridge<Adh, Fric, Rot> broken;
@@ -186,7 +188,8 @@ struct PairKernel {
   std::uint8_t* __restrict touching;
   PairHistory::View history;
   double h_dt;
-  Vec3 strain_rate;        // periodic cells: the affine field's gradient (diagonal)
+  double strain_rate[3];   // periodic cells: the affine field's gradient (diagonal; plain
+                           // doubles: the vectoriser takes no Vec3 member here)
   bool affine;             // strain_rate != 0
 
   // The pair's kinematics from its separation dx = x_j - x_i (d2 = |dx|^2), the
@@ -195,6 +198,13 @@ struct PairKernel {
   [[gnu::always_inline]] PairKinematics kinematics(const Vec3& dx, double d2, double ri, double rj, double Rs,
                                                    double ms, const Vec3& Vi, const Vec3& Vj, const Vec3& Wi,
                                                    const Vec3& Wj) const {
+    return kinematics_as(dx, d2, ri, rj, Rs, ms, Vi, Vj, Wi, Wj, affine);
+  }
+  // The same with the affine switch given (a constant in the batched loop, which
+  // vectorises only without a branch on a member).
+  [[gnu::always_inline]] PairKinematics kinematics_as(const Vec3& dx, double d2, double ri, double rj, double Rs,
+                                                      double ms, const Vec3& Vi, const Vec3& Vj, const Vec3& Wi,
+                                                      const Vec3& Wj, bool with_affine) const {
     PairKinematics g;
     g.d = std::sqrt(d2);
     g.n = dx * (1.0 / g.d);
@@ -208,7 +218,8 @@ struct PairKernel {
     Vec3 vrel = Vi - Vj;
     // The cell's affine field u = D x moves i relative to j at D (x_i - x_j) = -D dx.
     if constexpr (Per)
-      if (affine) vrel -= strain_rate.cwiseProduct(dx);
+      if (with_affine)
+        for (int c = 0; c < 3; ++c) vrel[c] -= strain_rate[c] * dx[c];
     if constexpr (Rot) vrel += (g.arm_i * Wi + g.arm_j * Wj).cross(g.n);
     g.vn = vrel.dot(g.n);
     g.vt = vrel - g.vn * g.n;
@@ -326,6 +337,107 @@ template <bool Rot, class Kernel>
   }
 }
 
+// Phase 2 without bonds, batched: the owned pairs in chunks of kChunk. In each chunk a
+// scalar pass finds the pairs in contact (and clears the others); a loop over those
+// contacts computes their forces, which the compiler vectorises (two contacts per SSE2
+// instruction: the same arithmetic as the scalar kernel, PairKernel::kinematics and
+// contact_force, lane by lane, so bitwise the same results); a last scalar pass adds
+// everything to the particles in pair order, as the scalar path does.
+// The vectoriser needs: no `omp simd` (it privatises Eigen temporaries into arrays and
+// gives up), gathers through double pointers (not through Vec3 references), 64-bit
+// indices, and -fno-trapping-math (to if-convert the laws' branches).
+template <bool Rot, bool Fric, class Kernel>
+[[gnu::always_inline]] inline void own_pairs_batched(const Kernel& compute, std::size_t kb, std::size_t ke,
+                                                     const std::uint8_t* is_boundary, ThreadResults& my,
+                                                     const PairSlots& out) {
+  constexpr std::size_t kChunk = 128;
+  Vec3* const Fp = out.Fp;
+  Vec3* const Tp = out.Tp;
+  Vec3* __restrict const spring = compute.history.tangential;
+  // Vec3 arrays as arrays of doubles (Vec3 is three contiguous doubles).
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  const double* __restrict const Vd = reinterpret_cast<const double*>(compute.V);
+  const double* __restrict const Wd = reinterpret_cast<const double*>(compute.W);
+  const double* __restrict const Sd = reinterpret_cast<const double*>(spring);
+  // Per contact of the chunk: its pair and ends, separation, results (structure of arrays).
+  alignas(64) std::int64_t pair[kChunk], pi[kChunk], pj[kChunk];
+  alignas(64) double dxs[3][kChunk], d2s[kChunk];
+  alignas(64) double F[3][kChunk], Ti[3][kChunk], Tj[3][kChunk], S[3][kChunk], ratio[kChunk];
+  for (std::size_t k0 = kb; k0 < ke; k0 += kChunk) {
+    const std::size_t k1 = std::min(ke, k0 + kChunk);
+    int nc = 0;
+    for (std::size_t k = k0; k < k1; ++k) {
+      if (is_boundary[k]) continue;
+      const std::uint32_t i = compute.I[k], j = compute.J[k];
+      const Vec3 dx = compute.separation(i, j);
+      const double d2 = dx.squaredNorm();
+      const double rsum = compute.Rad[i] + compute.Rad[j];
+      if (d2 >= rsum * rsum) {
+        if constexpr (Fric) spring[k].setZero();
+        compute.touching[k] = 0;
+        continue;
+      }
+      compute.touching[k] = 1;
+      pair[nc] = std::int64_t(k);
+      pi[nc] = i;
+      pj[nc] = j;
+      for (int c = 0; c < 3; ++c) dxs[c][nc] = dx[c];
+      d2s[nc] = d2;
+      ++nc;
+    }
+    // The contacts' forces, in one loop version per affine switch.
+    auto contacts = [&](auto with_affine) {
+      for (int m = 0; m < nc; ++m) {
+        const std::int64_t k = pair[m], i = pi[m], j = pj[m];
+        const double ri = compute.Rad[i], rj = compute.Rad[j];
+        const Vec3 dx(dxs[0][m], dxs[1][m], dxs[2][m]);
+        const Vec3 vi(Vd[3 * i], Vd[3 * i + 1], Vd[3 * i + 2]);
+        const Vec3 vj(Vd[3 * j], Vd[3 * j + 1], Vd[3 * j + 2]);
+        Vec3 wi(0.0, 0.0, 0.0), wj(0.0, 0.0, 0.0), sp(0.0, 0.0, 0.0);
+        if constexpr (Rot) {
+          wi = Vec3(Wd[3 * i], Wd[3 * i + 1], Wd[3 * i + 2]);
+          wj = Vec3(Wd[3 * j], Wd[3 * j + 1], Wd[3 * j + 2]);
+        }
+        if constexpr (Fric) sp = Vec3(Sd[3 * k], Sd[3 * k + 1], Sd[3 * k + 2]);
+        const PairKinematics g = compute.kinematics_as(dx, d2s[m], ri, rj, compute.R_star[k], compute.m_star[k], vi,
+                                                       vj, wi, wj, decltype(with_affine)::value);
+        ratio[m] = g.h / std::min(ri, rj);
+        Vec3 fi, ti, tj;
+        compute.contact_force(g, sp, fi, ti, tj);
+        for (int c = 0; c < 3; ++c) {
+          F[c][m] = fi[c];
+          if constexpr (Fric) S[c][m] = sp[c];
+          if constexpr (Rot) { Ti[c][m] = ti[c]; Tj[c][m] = tj[c]; }
+        }
+      }
+    };
+    if (compute.affine) contacts(std::true_type{});
+    else contacts(std::false_type{});
+    int m = 0;
+    for (std::size_t k = k0; k < k1; ++k) {
+      const std::uint32_t i = compute.I[k], j = compute.J[k];
+      if (is_boundary[k]) {
+        if (!out.touch[k]) continue;
+        Fp[i] += out.pair_F[k];
+        if constexpr (Rot) Tp[i] += out.pair_Ti[k];
+        continue;
+      }
+      if (!compute.touching[k]) continue;
+      my.worst.offer(ratio[m], k);
+      const Vec3 Fi(F[0][m], F[1][m], F[2][m]);
+      if constexpr (Fric) spring[k] = Vec3(S[0][m], S[1][m], S[2][m]);
+      out.pair_F[k] = Fi;  // for virial_stress()
+      Fp[i] += Fi;
+      Fp[j] -= Fi;
+      if constexpr (Rot) {
+        Tp[i] += Vec3(Ti[0][m], Ti[1][m], Ti[2][m]);
+        Tp[j] += Vec3(Tj[0][m], Tj[1][m], Tj[2][m]);
+      }
+      ++m;
+    }
+  }
+}
+
 // Phase 2: the owned particles' sums in pair order: the boundary contributions they
 // receive (all from earlier ranges), then the owned pairs in order.
 template <bool Rot, class Kernel>
@@ -348,6 +460,10 @@ template <bool Rot, class Kernel>
   }
   const std::uint8_t* const is_boundary = tp.is_boundary.data();
   const std::size_t kb = tp.pair_begin[std::size_t(tid)], ke = tp.pair_begin[std::size_t(tid) + 1];
+  if constexpr (!Kernel::bonds) {
+    own_pairs_batched<Rot, Kernel::friction>(compute, kb, ke, is_boundary, my, out);
+    return;
+  }
   for (std::size_t k = kb; k < ke; ++k) {
     const std::uint32_t i = compute.I[k], j = compute.J[k];
     if (is_boundary[k]) {
@@ -548,7 +664,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
           &domain, p.x.data(), p.v.data(), p.w.data(), p.r.data(),
           pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
           Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), history.view(), h_dt,
-          strain_rate, strain_rate != Vec3::Zero()};
+          {strain_rate[0], strain_rate[1], strain_rate[2]}, strain_rate != Vec3::Zero()};
       const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), pairs.torque_on_i.data(),
                             pairs.torque_on_j.data(), pairs.touching.data()};
       if (!tp.boundary.empty()) {

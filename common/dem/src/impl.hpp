@@ -4,12 +4,23 @@
 #include <array>
 #include <cmath>
 #include <vector>
+#include <omp.h>
 #include "pair_history.hpp"
 #include "threads.hpp"
 #include "powdem/dem/contact_model.hpp"
 #include "powdem/dem/system.hpp"
 
 namespace powdem::dem {
+
+// The threads the engine's parallel regions can get: inside an active parallel region that
+// cannot nest further (a scene's loop over independent samples, compact_cell.cpp) they run
+// on one thread, whatever omp_get_max_threads() says, and a pass must not wait at its
+// barriers for threads that never come (it did: `powdem sim --threads 2` of a compaction
+// hung in the samples' preparation).
+inline int engine_threads() {
+  if (omp_get_active_level() >= omp_get_max_active_levels()) return 1;
+  return omp_get_max_threads();
+}
 
 // The Verlet pair list, sorted by (i, j) with i < j, and what is computed per pair. Its
 // history (what outlives a step) is PairHistory, aligned with it.

@@ -13,7 +13,7 @@ namespace powdem::dem {
 
 
 void System::Impl::build() {
-  const int nth = omp_get_max_threads();
+  const int nth = engine_threads();
   build_begin(nth);
 #pragma omp parallel num_threads(nth)
   build_candidates(omp_get_thread_num(), omp_get_num_threads());

@@ -117,7 +117,7 @@ void System::step() {
   auto& s = *impl_;
   flush_denormals();
   if (!(s.dt > 0.0)) throw std::logic_error("time step not set");
-  const int max_threads = omp_get_max_threads();
+  const int max_threads = engine_threads();
   if (s.need_build) {  // forces at the initial state; histories do not advance
     s.build();
     s.history_dt = 0.0;
@@ -179,7 +179,7 @@ void System::evaluate() {
   auto& s = *impl_;
   if (s.need_build) s.build();
   s.history_dt = s.dt;
-  s.pass(PassMode::Evaluate, omp_get_max_threads());
+  s.pass(PassMode::Evaluate, engine_threads());
 }
 
 void System::run(long long steps) {
