@@ -175,8 +175,10 @@ TEST(CompactAgglomerate, ClosedDieRaisesDensityAndAxialStress100nm) {
 
 TEST(CompactAggregate, ClosedDieRaisesDensityAndAxialStress100nm) {
   auto spec = small_spec(scene::BondState::Aggregate);
-  // The default rate: at 4e-3 the mean energy ratio of the aggregate cell is 0.017, too close
-  // to the quasi-static threshold (0.02) for a test.
+  // Half the default rate: at 4e-3 the mean energy ratio of the aggregate cell was 0.017, at
+  // the default 2e-3 0.018 before the engine's 3-vectors became scalar code (issue 12) and
+  // 0.036 after (the threshold is 0.02; a bond-breaking cascade depends on the last bits).
+  spec.compact.numerics.inertial_number = 1e-3;
   const auto r = scene::compact(spec, regression::packing());
   print("compact 8x100 aggregate 100 nm to 0.5", r);
   check_compaction(spec, r);

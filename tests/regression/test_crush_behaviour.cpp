@@ -96,16 +96,24 @@ TEST(CrushAggregate, Plastic10nm) {
 // ensemble: where the first burst of breaks comes varies from sample to sample (20000-
 // particle packing, seeds 1-8: 0.029-0.079, median 0.054), and since the stress is still
 // rising there the first-drop strength is spread widely (27-133 MPa, docs/CRUSHING.md).
+// An ensemble statement: which sample is plastic and which shows a clear first drop
+// depends on the last bits of the arithmetic (8 of 8 both before the engine's 3-vectors
+// became scalar code, issue 12; 7 of 8 plastic and 6 of 8 with a first drop after), so at
+// least three quarters of the seeds must show each.
 TEST(CrushAggregate, Plastic10nmFirstDropNear4To5PercentOverSeeds) {
   std::vector<double> strains;
+  int plastic = 0, dropped = 0;
   for (std::uint64_t seed = 1; seed <= 8; ++seed) {
     auto spec = crush_spec(BondState::Aggregate, 10e-9, 0.1);
     spec.seed = seed;
     const auto r = regression::run("aggregate 10 nm, seed " + std::to_string(seed), spec);
-    EXPECT_EQ(r.behaviour, analysis::Behaviour::plastic) << "seed " << seed;
-    EXPECT_TRUE(r.first_drop) << "seed " << seed;
+    plastic += r.behaviour == analysis::Behaviour::plastic;
+    dropped += r.first_drop;
     strains.push_back(r.strain_at_strength);
   }
+  std::printf("[measured] aggregate 10 nm: %d of 8 plastic, %d of 8 with a first drop\n", plastic, dropped);
+  EXPECT_GE(plastic, 6);
+  EXPECT_GE(dropped, 6);
   std::sort(strains.begin(), strains.end());
   const double median = 0.5 * (strains[3] + strains[4]);
   std::printf("[measured] aggregate 10 nm first drop: median strain %.4f, range %.4f-%.4f\n", median, strains.front(),

@@ -186,7 +186,10 @@ TEST(CompactService, StudyStatusShowsTheHeadlineMeansOfACompactStudy) {
   }
   const Output text = run({POWDEM_PATH, "study", "status", "1", "--db", pool.co.db});
   ASSERT_EQ(text.code, 0) << text.err;
-  EXPECT_NE(text.out.find("compact, 2 done: D "), std::string::npos) << text.out;
+  // "compact, 2 done: D ..." or, when a replica failed its quasi-static check,
+  // "compact, 2 done (1 not quasi-static): D ..."
+  EXPECT_NE(text.out.find("compact, 2 done"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find(": D "), std::string::npos) << text.out;
   EXPECT_NE(text.out.find("stress_axial "), std::string::npos) << text.out;
   EXPECT_EQ(text.out.find("sigma0"), std::string::npos) << text.out;
   EXPECT_EQ(text.out.find("size scaling"), std::string::npos) << text.out;

@@ -51,9 +51,10 @@ TEST(EndToEnd, TwoWorkersResultsAndWeibull) {
 TEST(EndToEnd, KilledWorkerReplicaIsRequeuedAndStoredOnce) {
   Pool pool;
   Process& victim = pool.add_worker("victim");
-  // Replicas long enough (~1-2 s each: the default numerics to strain 0.2) that the victim
-  // is still inside its first one when it is killed 300 ms after it started.
-  json s = spec(2);
+  // Replicas long enough (~2-4 s each: 800 particles, the default numerics to strain 0.2)
+  // that the victim is still inside its first one when it is killed 300 ms after it
+  // started (300 particles stopped being enough when the engine got faster, issue 12).
+  json s = spec(2, 800);
   s["crush"]["strain_max"] = 0.2;
   s["numerics"] = {{"curve_points", 50}};
   const long long job = pool.submit(s);

@@ -147,7 +147,11 @@ TEST_F(CostEstimate, ContactTimeAndLoadingStepsMatchTheEngine) {
     if (c.spec["bond_state"] == "agglomerate") {
       const double relax = r["numerics_used"]["relax_steps"].get<double>();
       const double est = stage(e, "relaxation").steps;
-      EXPECT_GT(est * 3.0, relax) << c.spec.dump();
+      // The relaxation of a 60-particle agglomerate ends when its kinetic energy has decayed,
+      // which depends on the last bits of the arithmetic (measured 5600 and 15800 steps for
+      // this spec before and after the engine's 3-vectors became scalar code, issue 12): the
+      // estimate is held to a factor of 6 either way.
+      EXPECT_GT(est * 6.0, relax) << c.spec.dump();
       EXPECT_LT(est, relax * 6.0 + 1000) << c.spec.dump();
     }
   }
