@@ -337,6 +337,15 @@ template <bool Rot, class Kernel>
   }
 }
 
+// A boundary pair k owned by this thread (computed in phase 1 into its slots): its force and
+// torque on i, if it touched.
+template <bool Rot>
+[[gnu::always_inline]] inline void add_boundary_to_i(const PairSlots& out, std::size_t k, std::uint32_t i) {
+  if (!out.touch[k]) return;
+  out.Fp[i] += out.pair_F[k];
+  if constexpr (Rot) out.Tp[i] += out.pair_Ti[k];
+}
+
 // Phase 2 without bonds, batched: the owned pairs in chunks of kChunk. In each chunk a
 // scalar pass finds the pairs in contact (and clears the others); a loop over those
 // contacts computes their forces, which the compiler vectorises (two contacts per SSE2
@@ -417,9 +426,7 @@ template <bool Rot, bool Fric, class Kernel>
     for (std::size_t k = k0; k < k1; ++k) {
       const std::uint32_t i = compute.I[k], j = compute.J[k];
       if (is_boundary[k]) {
-        if (!out.touch[k]) continue;
-        Fp[i] += out.pair_F[k];
-        if constexpr (Rot) Tp[i] += out.pair_Ti[k];
+        add_boundary_to_i<Rot>(out, k, i);
         continue;
       }
       if (!compute.touching[k]) continue;
@@ -467,9 +474,7 @@ template <bool Rot, class Kernel>
   for (std::size_t k = kb; k < ke; ++k) {
     const std::uint32_t i = compute.I[k], j = compute.J[k];
     if (is_boundary[k]) {
-      if (!out.touch[k]) continue;
-      Fp[i] += out.pair_F[k];
-      if constexpr (Rot) Tp[i] += out.pair_Ti[k];
+      add_boundary_to_i<Rot>(out, k, i);
       continue;
     }
     Vec3 Fi, Ti, Tj;
