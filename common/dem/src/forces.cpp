@@ -42,8 +42,9 @@ struct PendingBreak {
 struct ThreadResults {
   Worst worst;
   std::vector<PendingBreak> breaks;
-  double platen_worst[8] = {};
-  std::vector<std::uint32_t> platen_touching[8];  // owned particles touching platen s, ascending
+  static constexpr std::size_t kMaxPlatens = 8;
+  double platen_worst[kMaxPlatens] = {};
+  std::vector<std::uint32_t> platen_touching[kMaxPlatens];  // owned particles touching platen s, ascending
   std::size_t first_bad = std::numeric_limits<std::size_t>::max();
   int leaving = 0;
 };
@@ -193,18 +194,13 @@ struct PairKernel {
   bool affine;             // strain_rate != 0
 
   // The pair's kinematics from its separation dx = x_j - x_i (d2 = |dx|^2), the
-  // velocities and spins of its ends and R*, m*. Shared by the scalar and the batched
-  // paths, so that both do the same arithmetic in the same order (bitwise the same).
+  // velocities and spins of its ends and R*, m*; with_affine: the cell's affine velocity is
+  // on (`affine`; the batched loop passes it as a constant: it vectorises only without a
+  // branch on a member). Shared by the scalar and the batched paths, so that both do the
+  // same arithmetic in the same order (bitwise the same).
   [[gnu::always_inline]] PairKinematics kinematics(const Vec3& dx, double d2, double ri, double rj, double Rs,
                                                    double ms, const Vec3& Vi, const Vec3& Vj, const Vec3& Wi,
-                                                   const Vec3& Wj) const {
-    return kinematics_as(dx, d2, ri, rj, Rs, ms, Vi, Vj, Wi, Wj, affine);
-  }
-  // The same with the affine switch given (a constant in the batched loop, which
-  // vectorises only without a branch on a member).
-  [[gnu::always_inline]] PairKinematics kinematics_as(const Vec3& dx, double d2, double ri, double rj, double Rs,
-                                                      double ms, const Vec3& Vi, const Vec3& Vj, const Vec3& Wi,
-                                                      const Vec3& Wj, bool with_affine) const {
+                                                   const Vec3& Wj, bool with_affine) const {
     PairKinematics g;
     g.d = std::sqrt(d2);
     g.n = dx * (1.0 / g.d);
@@ -268,7 +264,7 @@ struct PairKernel {
     }
     const Vec3 zero = Vec3::Zero();
     const PairKinematics g = kinematics(dx, d2, ri, rj, R_star[k], m_star[k], V[i], V[j], Rot ? W[i] : zero,
-                                        Rot ? W[j] : zero);
+                                        Rot ? W[j] : zero, affine);
     // guard: Hertz overlap, or bridge compression from its reference distance
     my.worst.offer((state == BridgeState::None ? g.h : (Bond ? history.ref_distance[k] - g.d : g.h)) / std::min(ri, rj), k);
     if (!Bond || state == BridgeState::None) {
@@ -408,8 +404,8 @@ template <bool Rot, bool Fric, class Kernel>
           wj = Vec3(Wd[3 * j], Wd[3 * j + 1], Wd[3 * j + 2]);
         }
         if constexpr (Fric) sp = Vec3(Sd[3 * k], Sd[3 * k + 1], Sd[3 * k + 2]);
-        const PairKinematics g = compute.kinematics_as(dx, d2s[m], ri, rj, compute.R_star[k], compute.m_star[k], vi,
-                                                       vj, wi, wj, decltype(with_affine)::value);
+        const PairKinematics g = compute.kinematics(dx, d2s[m], ri, rj, compute.R_star[k], compute.m_star[k], vi, vj,
+                                                    wi, wj, decltype(with_affine)::value);
         ratio[m] = g.h / std::min(ri, rj);
         Vec3 fi, ti, tj;
         compute.contact_force(g, sp, fi, ti, tj);
@@ -557,7 +553,7 @@ struct ParticleFinish {
     const double* __restrict const inv_I = p.inv_I.data();
     const std::uint8_t* __restrict const frz = frozen.data();
     const std::size_t nplat = platens.size();
-    Plane pls[std::size(ThreadResults{}.platen_worst)];
+    Plane pls[ThreadResults::kMaxPlatens];
     for (std::size_t s = 0; s < nplat; ++s)
       pls[s] = {platens[s].point, platens[s].normal, platens[s].velocity, contacts[s].touching.data(),
                 contacts[s].tangential.data(), contacts[s].force.data(), contacts[s].torque.data()};
@@ -613,7 +609,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
 
   const ContactModel& c = model;
   Particles& p = particles;
-  if (platens.size() > std::size(ThreadResults{}.platen_worst)) throw std::logic_error("too many platens");
+  if (platens.size() > ThreadResults::kMaxPlatens) throw std::logic_error("too many platens");
   const double h_dt = history_dt;
   const ParticleFinish finish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
                               physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
