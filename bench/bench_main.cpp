@@ -3,11 +3,13 @@
 // the same sample as a bonded aggregate. Prints one JSON object with --json.
 //
 //   powdem-bench --scene agglomerate|aggregate|repulsive --threads N --steps K
-//                [--sample FILE] [--export FILE] [--particles 5000] [--json]
+//                [--sample FILE [--file-order]] [--export FILE] [--particles 5000] [--json]
 //                [--thread-policy adaptive|fixed] [--background-load] [--step-times FILE]
 //
 // --sample crushes the particles of an "x y z r" file (metres) instead of cutting one from
-// the cached packing, so the very same particles can be run in another code; --export
+// the cached packing, so the very same particles can be run in another code; they are put in
+// scene::spatial_order first, as cut_sample's are (the threads' ranges; LAMMPS sorts its
+// atoms spatially too), unless --file-order; --export
 // writes the prepared sample in that format. "repulsive" is the same sample with adhesion
 // and friction switched off (Hertz only): the cost of the physics a scene does not enable.
 // --thread-policy fixed runs every step with exactly --threads threads (adaptive, the
@@ -44,7 +46,7 @@ int main(int argc, char** argv) {
   std::string scene_name = "agglomerate", sample_file, export_file, step_times_file;
   int threads = 1, particles = 5000, packing_particles = 20000;
   long long steps = 2000;
-  bool as_json = false, background_load = false;
+  bool as_json = false, background_load = false, file_order = false;
   std::string policy = "adaptive";
   app.add_option("--scene", scene_name, "agglomerate, aggregate or repulsive")
       ->check(CLI::IsMember({"agglomerate", "aggregate", "repulsive"}))->capture_default_str();
@@ -53,6 +55,7 @@ int main(int argc, char** argv) {
   app.add_option("--particles", particles, "sample size when cut from the packing")->capture_default_str();
   app.add_option("--packing-particles", packing_particles, "packing the sample is cut from")->capture_default_str();
   app.add_option("--sample", sample_file, "x y z r file (m) to run instead")->check(CLI::ExistingFile);
+  app.add_flag("--file-order", file_order, "keep the --sample file's particle order (default: spatial order)");
   app.add_option("--export", export_file, "write the prepared sample as x y z r (m)");
   app.add_flag("--json", as_json, "print one JSON object");
   app.add_option("--thread-policy", policy, "adaptive (engine default) or fixed")
@@ -74,7 +77,14 @@ int main(int argc, char** argv) {
   try {
     if (!sample_file.empty()) {
       const auto d = io::read_xyzr(sample_file);
-      raw = {d.x, d.r};
+      if (file_order) {
+        raw = {d.x, d.r};
+      } else {
+        for (const std::uint32_t k : scene::spatial_order(d.x)) {
+          raw.x.push_back(d.x[k]);
+          raw.r.push_back(d.r[k]);
+        }
+      }
     } else {
       scene::PackingSpec ps;
       ps.particles = packing_particles;
@@ -163,7 +173,8 @@ int main(int argc, char** argv) {
                       {"pairs", sys.pair_count()}, {"rebuilds", sys.rebuild_count() - rebuilds0},
                       {"bonds", setup.bonds}, {"breaks", sys.break_log().size()}, {"time_step", setup.time_step},
                       {"contacts", contacts}, {"thread_policy", policy}, {"threads_used", used},
-                      {"background_load", background_load}};
+                      {"background_load", background_load},
+                      {"order", sample_file.empty() ? "cut_sample" : file_order ? "file" : "spatial"}};
   if (as_json) std::printf("%s\n", j.dump().c_str());
   else std::printf("%s: %zu particles x %lld steps, %d threads: %.3f s, %.3g particle-steps/s\n", scene_name.c_str(), n, steps,
                    threads, wall, double(n) * double(steps) / wall);

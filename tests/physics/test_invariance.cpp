@@ -126,14 +126,17 @@ Snapshot run_with_threads(int threads, dem::Physics ph) {
 TEST(Determinism, BitwiseIdenticalWithOneAndTwoThreads) {
   for (const auto ph : {dem::Physics{true, true, false, true}, dem::Physics{true, true, true, true}}) {
     const auto a = run_with_threads(1, ph);
-    const auto b = run_with_threads(2, ph);
-    ASSERT_EQ(a.x.size(), b.x.size());
-    for (std::size_t i = 0; i < a.x.size(); ++i) {
-      ASSERT_EQ(a.x[i], b.x[i]) << "particle " << i << " bonds " << ph.bonds;
-      ASSERT_EQ(a.f[i], b.f[i]) << "particle " << i;
-      ASSERT_EQ(a.w[i], b.w[i]) << "particle " << i;
+    // (three threads: a range that receives boundary contributions from two earlier ones)
+    for (int threads : {2, 3}) {
+      const auto b = run_with_threads(threads, ph);
+      ASSERT_EQ(a.x.size(), b.x.size());
+      for (std::size_t i = 0; i < a.x.size(); ++i) {
+        ASSERT_EQ(a.x[i], b.x[i]) << "particle " << i << " bonds " << ph.bonds << " threads " << threads;
+        ASSERT_EQ(a.f[i], b.f[i]) << "particle " << i;
+        ASSERT_EQ(a.w[i], b.w[i]) << "particle " << i;
+      }
+      EXPECT_EQ(a.breaks, b.breaks);
     }
-    EXPECT_EQ(a.breaks, b.breaks);
     if (ph.bonds) { EXPECT_GT(a.breaks, 0u) << "the aggregate case should break bonds"; }
   }
 }

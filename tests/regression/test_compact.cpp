@@ -79,7 +79,17 @@ TEST(CompactPacking, SmallVolumeElementPacksToTargetWithoutBreakage) {
               "max inter-sample overlap %.3g d, pressure %.3g Pa, opening %.3g, jammed %d, %.2f s\n",
               st.density, st.target, st.steps, st.rebuilds, st.max_overlap, st.pressure, st.opening,
               int(st.jammed), st.seconds);
-  EXPECT_NEAR(st.density, spec.compact.packing_density, 1e-3);
+  // Either the target is reached, or the samples jam below it (no room made for
+  // pack_stall_steps steps): rigid clusters of 100 particles jam between 0.287 and 0.329 in
+  // the cells of docs/COMPACTION.md, and which of the two happens depends on the samples'
+  // shapes (this cell reached 0.33 with the packing of engine v3 and jams at 0.304 with that
+  // of v4, issue 12).
+  if (st.jammed) {
+    EXPECT_LT(st.density, spec.compact.packing_density);
+    EXPECT_GT(st.density, 0.85 * spec.compact.packing_density);
+  } else {
+    EXPECT_NEAR(st.density, spec.compact.packing_density, 1e-3);
+  }
   EXPECT_NEAR(ve.density(), st.density, 1e-12);
   EXPECT_LT(st.max_overlap, 0.05);
   double worst = 0.0;
@@ -148,8 +158,15 @@ void print(const char* name, const scene::CompactResult& r) {
 void check_compaction(const scene::CompactSpec& spec, const scene::CompactResult& r) {
   expect_rising_stress(r);
   EXPECT_GE(r.final_density, spec.compact.final_density);
-  // A cell that jams first stops below the target (measured: 0.3276 for the agglomerate cell).
-  EXPECT_NEAR(r.initial_density, spec.compact.packing_density, r.packing.jammed ? 0.01 : 1e-3);
+  // A cell that jams first stops below the target (measured: 0.3276 for the agglomerate cell,
+  // 0.3044 for the aggregate one; rigid samples jam between 0.287 and 0.329 in the cells of
+  // docs/COMPACTION.md).
+  if (r.packing.jammed) {
+    EXPECT_LT(r.initial_density, spec.compact.packing_density);
+    EXPECT_GT(r.initial_density, 0.85 * spec.compact.packing_density);
+  } else {
+    EXPECT_NEAR(r.initial_density, spec.compact.packing_density, 1e-3);
+  }
   for (const auto& p : r.curve) EXPECT_NEAR(p.relative_density, r.initial_density / (1.0 - p.strain), 1e-9);
   EXPECT_TRUE(r.quasi_static) << "mean energy ratio " << r.mean_energy_ratio;
   EXPECT_GT(r.lateral_ratio, 0.2);

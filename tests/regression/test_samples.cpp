@@ -2,6 +2,7 @@
 // relaxation to the DMT equilibrium, the sintered aggregate.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include "powdem/scene/geometry.hpp"
@@ -20,6 +21,43 @@ dem::Vec3 centroid(const scene::Sample& s) {
 }
 
 }  // namespace
+
+// The particles of [b, m) and [m, e) lie on either side of a plane normal to some axis.
+bool split_by_plane(const scene::Sample& s, std::size_t b, std::size_t m, std::size_t e) {
+  for (int k = 0; k < 3; ++k) {
+    double hi = -1e300, lo = 1e300;
+    for (std::size_t q = b; q < m; ++q) hi = std::max(hi, s.x[q][k]);
+    for (std::size_t q = m; q < e; ++q) lo = std::min(lo, s.x[q][k]);
+    if (hi <= lo) return true;
+  }
+  return false;
+}
+
+// The sample comes in spatial order (recursive bisection, docs/BENCHMARKS.md issue 12): the
+// halves, and the halves of each half, are split by planes (what the engine's thread ranges
+// rely on), and the order is a permutation of the packing's particles.
+TEST(Sample, CutIsInSpatialOrder) {
+  const auto s = scene::cut_sample(packing(), 500, 3, 100e-9);
+  const std::size_t n = s.x.size();
+  EXPECT_TRUE(split_by_plane(s, 0, n / 2, n));
+  EXPECT_TRUE(split_by_plane(s, 0, n / 4, n / 2));
+  EXPECT_TRUE(split_by_plane(s, n / 2, n / 2 + (n - n / 2) / 2, n));
+  const auto order = scene::spatial_order(s.x);
+  std::vector<std::uint32_t> sorted(order.begin(), order.end());
+  std::sort(sorted.begin(), sorted.end());
+  for (std::size_t q = 0; q < n; ++q) ASSERT_EQ(sorted[q], q);
+  // Touching pairs across the middle: a plane's worth (a random order would cut half of them).
+  std::size_t touching = 0, across = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t j = i + 1; j < n; ++j)
+      if ((s.x[i] - s.x[j]).norm() < (s.r[i] + s.r[j]) * (1.0 + 1e-3)) {
+        ++touching;
+        across += i < n / 2 && j >= n / 2;
+      }
+  std::printf("[measured] 500-particle sample: %zu touching pairs, %zu across the middle\n", touching, across);
+  EXPECT_GT(touching, n);
+  EXPECT_LT(double(across), 0.15 * double(touching));
+}
 
 TEST(Sample, CutGivesNCentredParticlesScaledToTheDiameter) {
   const auto& p = packing();

@@ -257,13 +257,15 @@ TEST(EndToEnd, WorkerHelp) { EXPECT_EQ(run({POWDEM_WORKER_PATH, "--help"}).code,
 
 TEST(EndToEnd, PowdemRunLocalPool) {
   TempDir dir;
-  const auto spec_file = dir.write("spec.json", spec(3).dump());
+  // Five replicas: about one in four of these small fast-preset replicas is flagged not
+  // quasi-static and left out of the fit (2 of 8 measured), and the fit needs two.
+  const auto spec_file = dir.write("spec.json", spec(5).dump());
   const Output o = run({POWDEM_PATH, "run", spec_file, "--workers", "2"}, {{"POWDEM_CACHE", POWDEM_TEST_CACHE}},
                        dir.path());
   ASSERT_EQ(o.code, 0) << o.out << o.err << read_file(dir.file("powdem-run.log"));
   EXPECT_NE(o.out.find("Weibull (n = "), std::string::npos) << o.out;
   EXPECT_NE(o.out.find(" MPa"), std::string::npos) << o.out;
-  EXPECT_EQ(query_int(dir.file("powdem.db"), "SELECT COUNT(*) FROM finished_replicas"), 3);
+  EXPECT_EQ(query_int(dir.file("powdem.db"), "SELECT COUNT(*) FROM finished_replicas"), 5);
   EXPECT_NE(read_file(dir.file("powdem-job-1/results.json")).find("\"done\""), std::string::npos);
   // One non-empty CSV per finished replica, the same text as the database holds.
   const long long finished = query_int(dir.file("powdem.db"), "SELECT COUNT(*) FROM finished_replicas");

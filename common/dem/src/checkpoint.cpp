@@ -233,8 +233,6 @@ void System::restore_state(std::span<const std::uint8_t> bytes) {
   std::vector<Vec3> touching_force;
   r.get_vector(touching_force);
   s.pairs.force_on_i.assign(npairs, Vec3::Zero());
-  s.pairs.torque_on_i.assign(npairs, Vec3::Zero());
-  s.pairs.torque_on_j.assign(npairs, Vec3::Zero());
   {
     std::size_t t = 0;
     for (std::size_t k = 0; k < npairs; ++k)

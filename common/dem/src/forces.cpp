@@ -4,19 +4,28 @@
 // pair_evaluators.hpp.
 //
 // Deterministic sums without a gather pass: every particle sums its pair contributions in
-// pair order (the list is sorted by (i, j)), then its platen contacts. Thread t owns the
-// particles [b_t, b_t+1) and the pairs whose i is one of them (a contiguous range of the
-// list, in order). A pair whose j lies beyond the owner's range (a boundary pair) is
-// computed first, by any thread, into its slots; after one barrier each thread starts its
-// particles' sums with the boundary contributions they receive (all from earlier ranges,
-// so earlier in pair order), then walks its own pairs in order, scattering to i and j.
-// Every particle thus adds the same terms in the same order for any thread count: bitwise
-// identical results with 1 or N threads. Then, still per owned particle: platen contacts,
-// second kick and guards.
+// descending pair order (the list is sorted by (i, j)), then its platen contacts. Thread t
+// owns the particles [b_t, b_t+1) and the pairs whose i is one of them (a contiguous range
+// of the list). It walks its pairs from the last down, adding each result to i and, when
+// j is its own too, to j. A pair whose j lies beyond the owner's range (a boundary pair)
+// leaves j's share in the pair's slots instead. After one barrier each thread ends its
+// particles' sums with the boundary contributions they receive: they come from pairs
+// (i', j) with i' in an earlier range, the lowest pair indices of j's, so the last ones in
+// descending order. Every particle thus adds the same terms in the same order for any
+// thread count: bitwise identical results with 1 or N threads. Then, still per owned
+// particle: platen contacts, second kick and guards.
+//
+// Every pair is computed by the thread that owns its i, which also owns the pair's history
+// and result slots: a step moves across cores only the positions and velocities of the
+// particles on either side of a cut and the boundary pairs' slots (issue 12: computing the
+// boundary pairs on any thread, in a phase before the walk, wrote cache lines of the
+// owner's pair arrays from the other core, and two threads spent ~25 % more per contact
+// than one; docs/BENCHMARKS.md).
 #include <algorithm>
 #include <cmath>
 #include <exception>
 #include <limits>
+#include <memory>
 #include <sstream>
 #include <type_traits>
 #include <omp.h>
@@ -39,7 +48,7 @@ struct PendingBreak {
   BreakMode mode;
 };
 // Per-thread results of a force pass, merged serially in a fixed order afterwards.
-struct ThreadResults {
+struct alignas(64) ThreadResults {  // (a cache line of its own per thread)
   Worst worst;
   std::vector<PendingBreak> breaks;
   static constexpr std::size_t kMaxPlatens = 8;
@@ -57,12 +66,11 @@ namespace {
 constexpr double kFarPairCost = 1.0, kContactCost = 16.0, kBridgeCost = 24.0, kParticleCost = 10.0;
 }  // namespace
 
-// Thread t owns the particles [b_t, b_t+1); its phase-2 work is the pairs with both ends in
-// its range plus its particles, and the boundary pairs (i in an earlier range, j beyond it)
-// are shared out by cost in phase 1. The cuts balance the phase-2 work by estimated cost
-// (a contact or bridge costs ~16-24x a pair out of contact): balancing by pair count alone
-// left one of two threads 12 % more work on the agglomerate. Any partition gives bitwise
-// the same results (every particle sums in pair order), so this is a speed choice only.
+// Thread t owns the particles [b_t, b_t+1) and the pairs whose i is one of them; its work is
+// those pairs plus its particles. The cuts balance that work by estimated cost (a contact
+// or bridge costs ~16-24x a pair out of contact): balancing by pair count alone left one
+// of two threads 12 % more work on the agglomerate. Any partition gives bitwise the same
+// results (every particle sums in descending pair order), so this is a speed choice only.
 void System::Impl::partition_threads(int threads) {
   ThreadPartition& tp = partition;
   const std::size_t N = particles.size(), np = pairs.size();
@@ -70,98 +78,67 @@ void System::Impl::partition_threads(int threads) {
   tp.made_at_step = step_count;
   tp.particle_begin.assign(std::size_t(threads) + 1, 0);
   tp.pair_begin.assign(std::size_t(threads) + 1, 0);
-  tp.boundary_begin.assign(std::size_t(threads) + 1, 0);
   tp.particle_begin[std::size_t(threads)] = std::uint32_t(N);
   tp.pair_begin[std::size_t(threads)] = np;
 
-  // Per pair cost from the geometry (touching flags are reset at a rebuild).
-  std::vector<double> cost(threads > 1 ? np : 0);
-  const bool per = domain.any_periodic();
-  double total = double(N) * kParticleCost;
-  for (std::size_t k = 0; k < cost.size(); ++k) {
-    const std::uint32_t i = pairs.i[k], j = pairs.j[k];
-    const BridgeState st = physics.bonds ? history.bridge[k] : BridgeState::None;
-    double c = kBridgeCost;
-    if (st != BridgeState::Intact) {
-      const Vec3& xi = particles.x[i];
-      const Vec3& xj = particles.x[j];
-      const Vec3 dx = per ? domain.separation(xi, xj) : Vec3(xj - xi);
-      const double rs = particles.r[i] + particles.r[j];
-      c = dx.squaredNorm() < rs * rs ? kContactCost : kFarPairCost;
+  if (threads > 1) {
+    // Work per particle: its own cost and that of the pairs it is i of (the list is sorted by
+    // i), from the geometry (touching flags are reset at a rebuild).
+    std::vector<double> work(N, kParticleCost);
+    const bool per = domain.any_periodic();
+    double total = double(N) * kParticleCost;
+    for (std::size_t k = 0; k < np; ++k) {
+      const std::uint32_t i = pairs.i[k], j = pairs.j[k];
+      const BridgeState st = physics.bonds ? history.bridge[k] : BridgeState::None;
+      double c = kBridgeCost;
+      if (st != BridgeState::Intact) {
+        const Vec3& xi = particles.x[i];
+        const Vec3& xj = particles.x[j];
+        const Vec3 dx = per ? domain.separation(xi, xj) : Vec3(xj - xi);
+        const double rs = particles.r[i] + particles.r[j];
+        c = dx.squaredNorm() < rs * rs ? kContactCost : kFarPairCost;
+      }
+      work[i] += c;
+      total += c;
     }
-    cost[k] = c;
-    total += c;
-  }
-  // Pairs by j (in pair order, so i ascending within each j).
-  std::vector<std::uint32_t> j_start(N + 1, 0), j_pair(cost.size());
-  for (std::size_t k = 0; k < cost.size(); ++k) ++j_start[pairs.j[k] + 1];
-  for (std::size_t q = 0; q < N; ++q) j_start[q + 1] += j_start[q];
-  {
-    std::vector<std::uint32_t> fill(j_start.begin(), j_start.end() - 1);
-    for (std::size_t k = 0; k < cost.size(); ++k) j_pair[fill[pairs.j[k]]++] = std::uint32_t(k);
-  }
-  // Greedy cuts: each range takes particles until its phase-2 work reaches the target;
-  // the target is (total - boundary cost) / threads, the boundary cost of the previous
-  // iteration's cuts (two refinements suffice: the cuts hardly move).
-  auto cut = [&](double target) {
+    // Cut t where the running work first reaches t / threads of the total.
+    double acc = 0.0;
     std::size_t q = 0;
     for (int t = 1; t < threads; ++t) {
-      const std::size_t a = q;
-      double work = 0.0;
-      while (q < N && work < target) {
-        work += kParticleCost;
-        for (std::uint32_t e = j_start[q]; e < j_start[q + 1]; ++e)
-          if (pairs.i[j_pair[e]] >= a) work += cost[j_pair[e]];
-        ++q;
-      }
+      const double target = total * double(t) / double(threads);
+      while (q < N && acc + 0.5 * work[q] < target) acc += work[q++];
       tp.particle_begin[std::size_t(t)] = std::uint32_t(q);
-    }
-  };
-  auto boundary_cost = [&] {
-    double b = 0.0;
-    for (std::size_t k = 0; k < np; ++k) {
-      // owner of i: the last range starting at or before i
-      const auto it = std::upper_bound(tp.particle_begin.begin(), tp.particle_begin.end() - 1, pairs.i[k]);
-      if (pairs.j[k] >= *it) b += cost[k];
-    }
-    return b;
-  };
-  if (threads > 1) {
-    double b = 0.0;
-    for (int iter = 0; iter < 3; ++iter) {
-      cut((total - b) / threads);
-      b = boundary_cost();
     }
   }
   for (int t = 1; t < threads; ++t)
     tp.pair_begin[std::size_t(t)] = std::size_t(
         std::lower_bound(pairs.i.begin(), pairs.i.end(), tp.particle_begin[std::size_t(t)]) - pairs.i.begin());
 
-  tp.boundary.clear();
   tp.is_boundary.assign(np, 0);
-  double bcost = 0.0;
+  std::vector<std::uint32_t> boundary;
   for (int u = 0; u < threads; ++u) {
     const std::uint32_t end = tp.particle_begin[std::size_t(u) + 1];
-    for (std::size_t q = tp.pair_begin[std::size_t(u)]; q < tp.pair_begin[std::size_t(u) + 1]; ++q)
-      if (pairs.j[q] >= end) { tp.boundary.push_back(std::uint32_t(q)); tp.is_boundary[q] = 1; bcost += cost[q]; }
+    for (std::size_t k = tp.pair_begin[std::size_t(u)]; k < tp.pair_begin[std::size_t(u) + 1]; ++k)
+      if (pairs.j[k] >= end) { boundary.push_back(std::uint32_t(k)); tp.is_boundary[k] = 1; }
   }
-  // Phase 1 shares: equal estimated cost.
-  {
-    double acc = 0.0;
-    int t = 1;
-    for (std::size_t b = 0; b < tp.boundary.size() && t < threads; ++b) {
-      while (t < threads && acc >= bcost * t / threads) tp.boundary_begin[std::size_t(t++)] = b;
-      acc += cost[tp.boundary[b]];
-    }
-    for (; t <= threads; ++t) tp.boundary_begin[std::size_t(t)] = tp.boundary.size();
-  }
-  // Per particle, the boundary pairs it is j of, in pair order.
+  // Per particle, the slots of the boundary pairs it is j of, in descending pair order.
   tp.in_start.assign(N + 1, 0);
-  for (std::uint32_t q : tp.boundary) ++tp.in_start[pairs.j[q] + 1];
+  for (std::uint32_t k : boundary) ++tp.in_start[pairs.j[k] + 1];
   for (std::size_t p = 0; p < N; ++p) tp.in_start[p + 1] += tp.in_start[p];
-  tp.in_pair.resize(tp.boundary.size());
-  std::vector<std::uint32_t> fill(tp.in_start.begin(), tp.in_start.end() - 1);
-  for (std::uint32_t q : tp.boundary) tp.in_pair[fill[pairs.j[q]]++] = q;
+  tp.slot.assign(np, 0);
+  std::vector<std::uint32_t> fill(tp.in_start.begin() + 1, tp.in_start.end());
+  for (std::uint32_t k : boundary) tp.slot[k] = --fill[pairs.j[k]];
+  tp.received_F.assign(boundary.size(), Vec3::Zero());
+  // The particles that receive some, per owner in ascending order.
+  tp.receivers.clear();
+  tp.receiver_begin.assign(std::size_t(threads) + 1, 0);
+  for (int t = 0; t < threads; ++t) {
+    tp.receiver_begin[std::size_t(t)] = tp.receivers.size();
+    for (std::uint32_t q = tp.particle_begin[std::size_t(t)]; q < tp.particle_begin[std::size_t(t) + 1]; ++q)
+      if (tp.in_start[q] != tp.in_start[q + 1]) tp.receivers.push_back(q);
+  }
+  tp.receiver_begin[std::size_t(threads)] = tp.receivers.size();
+  tp.received_T.assign(boundary.size(), Vec3::Zero());
   tp.valid = true;
 }
 
@@ -316,63 +293,69 @@ template <bool Rot>
 struct PairSlots {
   Vec3* Fp;        // per particle: force and torque sums
   Vec3* Tp;
-  Vec3* pair_F;    // per pair: force on i, torques on i and j (boundary pairs)
-  Vec3* pair_Ti;
-  Vec3* pair_Tj;
-  const std::uint8_t* touch;
+  Vec3* pair_F;    // per pair: force on i (every pair in contact: virial_stress())
+  // Boundary pairs: their slots (ThreadPartition::slot), in the order their j's owner reads
+  // them. The force on i and minus the torque on j, +0 when not touching: j's owner
+  // subtracts both, and x - (+0) is x bit for bit (-0 included), the same as skipping.
+  const std::uint32_t* slot;
+  Vec3* received_F;
+  Vec3* received_T;
 };
 
-// Phase 1: this thread's share of the boundary pairs, into their slots.
-template <bool Rot, class Kernel>
-[[gnu::flatten, gnu::noinline]] void boundary_pairs(const Kernel& kernel, const ThreadPartition& tp, int tid,
-                                                    ThreadResults& my, const PairSlots& out) {
-  const Kernel compute = kernel;  // a local copy: see PairKernel
-  for (std::size_t b = tp.boundary_begin[std::size_t(tid)]; b < tp.boundary_begin[std::size_t(tid) + 1]; ++b) {
-    const std::size_t k = tp.boundary[b];
-    compute(k, compute.I[k], compute.J[k], my, out.pair_F[k], out.pair_Ti[k], out.pair_Tj[k]);
-  }
-}
-
-// A boundary pair k owned by this thread (computed in phase 1 into its slots): its force and
-// torque on i, if it touched.
+// A pair's result in the walk: all of it to i; to j, or into the pair's slot when j
+// belongs to a later range (a boundary pair, added by j's owner after the barrier).
 template <bool Rot>
-[[gnu::always_inline]] inline void add_boundary_to_i(const PairSlots& out, std::size_t k, std::uint32_t i) {
-  if (!out.touch[k]) return;
-  out.Fp[i] += out.pair_F[k];
-  if constexpr (Rot) out.Tp[i] += out.pair_Ti[k];
+[[gnu::always_inline]] inline void add_pair(const PairSlots& out, std::size_t k, std::uint32_t i, std::uint32_t j,
+                                            bool boundary, const Vec3& Fi, const Vec3& Ti, const Vec3& Tj) {
+  out.pair_F[k] = Fi;
+  out.Fp[i] += Fi;
+  if constexpr (Rot) out.Tp[i] += Ti;
+  if (boundary) [[unlikely]] {
+    const std::uint32_t e = out.slot[k];
+    out.received_F[e] = Fi;
+    if constexpr (Rot) out.received_T[e] = -Tj;
+    return;
+  }
+  out.Fp[j] -= Fi;
+  if constexpr (Rot) out.Tp[j] += Tj;
+}
+// A boundary pair not in contact: +0 in its slot.
+[[gnu::always_inline]] inline void clear_slot(const PairSlots& out, std::size_t k) {
+  const std::uint32_t e = out.slot[k];
+  out.received_F[e].setZero();
+  out.received_T[e].setZero();
 }
 
-// Phase 2 without bonds, batched: the owned pairs in chunks of kChunk. In each chunk a
-// scalar pass finds the pairs in contact (and clears the others); a loop over those
-// contacts computes their forces, which the compiler vectorises (two contacts per SSE2
-// instruction: the same arithmetic as the scalar kernel, PairKernel::kinematics and
-// contact_force, lane by lane, so bitwise the same results); a last scalar pass adds
-// everything to the particles in pair order, as the scalar path does.
+// The walk without bonds, batched: the owned pairs in chunks of kChunk, from the last
+// down. In each chunk a scalar pass finds the pairs in contact (and clears the others); a
+// loop over those contacts computes their forces, which the compiler vectorises (two
+// contacts per SSE2 instruction: the same arithmetic as the scalar kernel,
+// PairKernel::kinematics and contact_force, lane by lane, so bitwise the same results); a
+// last scalar pass adds everything to the particles in descending pair order, as the
+// scalar path does.
 // The vectoriser needs: no `omp simd` (it privatises Eigen temporaries into arrays and
 // gives up), gathers through double pointers (not through Vec3 references), 64-bit
 // indices, and -fno-trapping-math (to if-convert the laws' branches).
 template <bool Rot, bool Fric, class Kernel>
-[[gnu::always_inline]] inline void own_pairs_batched(const Kernel& compute, std::size_t kb, std::size_t ke,
-                                                     const std::uint8_t* is_boundary, ThreadResults& my,
-                                                     const PairSlots& out) {
+[[gnu::always_inline]] inline void walk_batched(const Kernel& compute, std::size_t kb, std::size_t ke,
+                                                const std::uint8_t* is_boundary, ThreadResults& my,
+                                                const PairSlots& out) {
   constexpr std::size_t kChunk = 128;
-  Vec3* const Fp = out.Fp;
-  Vec3* const Tp = out.Tp;
   Vec3* __restrict const spring = compute.history.tangential;
   // Vec3 arrays as arrays of doubles (Vec3 is three contiguous doubles).
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
   const double* __restrict const Vd = reinterpret_cast<const double*>(compute.V);
   const double* __restrict const Wd = reinterpret_cast<const double*>(compute.W);
   const double* __restrict const Sd = reinterpret_cast<const double*>(spring);
-  // Per contact of the chunk: its pair and ends, separation, results (structure of arrays).
+  // Per contact of the chunk, in descending pair order: its pair and ends, separation,
+  // results (structure of arrays).
   alignas(64) std::int64_t pair[kChunk], pi[kChunk], pj[kChunk];
   alignas(64) double dxs[3][kChunk], d2s[kChunk];
   alignas(64) double F[3][kChunk], Ti[3][kChunk], Tj[3][kChunk], S[3][kChunk], ratio[kChunk];
-  for (std::size_t k0 = kb; k0 < ke; k0 += kChunk) {
-    const std::size_t k1 = std::min(ke, k0 + kChunk);
+  for (std::size_t k1 = ke; k1 > kb;) {
+    const std::size_t k0 = k1 - std::min(kChunk, k1 - kb);
     int nc = 0;
-    for (std::size_t k = k0; k < k1; ++k) {
-      if (is_boundary[k]) continue;
+    for (std::size_t k = k1; k-- > k0;) {
       const std::uint32_t i = compute.I[k], j = compute.J[k];
       const Vec3 dx = compute.separation(i, j);
       const double d2 = dx.squaredNorm();
@@ -380,6 +363,7 @@ template <bool Rot, bool Fric, class Kernel>
       if (d2 >= rsum * rsum) {
         if constexpr (Fric) spring[k].setZero();
         compute.touching[k] = 0;
+        if (is_boundary[k]) [[unlikely]] clear_slot(out, k);
         continue;
       }
       compute.touching[k] = 1;
@@ -418,70 +402,54 @@ template <bool Rot, bool Fric, class Kernel>
     };
     if (compute.affine) contacts(std::true_type{});
     else contacts(std::false_type{});
-    int m = 0;
-    for (std::size_t k = k0; k < k1; ++k) {
-      const std::uint32_t i = compute.I[k], j = compute.J[k];
-      if (is_boundary[k]) {
-        add_boundary_to_i<Rot>(out, k, i);
-        continue;
-      }
-      if (!compute.touching[k]) continue;
+    for (int m = 0; m < nc; ++m) {
+      const std::size_t k = std::size_t(pair[m]);
       my.worst.offer(ratio[m], k);
-      const Vec3 Fi(F[0][m], F[1][m], F[2][m]);
       if constexpr (Fric) spring[k] = Vec3(S[0][m], S[1][m], S[2][m]);
-      out.pair_F[k] = Fi;  // for virial_stress()
-      Fp[i] += Fi;
-      Fp[j] -= Fi;
-      if constexpr (Rot) {
-        Tp[i] += Vec3(Ti[0][m], Ti[1][m], Ti[2][m]);
-        Tp[j] += Vec3(Tj[0][m], Tj[1][m], Tj[2][m]);
-      }
-      ++m;
+      const Vec3 zero = Vec3::Zero();
+      add_pair<Rot>(out, k, std::uint32_t(pi[m]), std::uint32_t(pj[m]), is_boundary[k], Vec3(F[0][m], F[1][m], F[2][m]),
+                    Rot ? Vec3(Ti[0][m], Ti[1][m], Ti[2][m]) : zero, Rot ? Vec3(Tj[0][m], Tj[1][m], Tj[2][m]) : zero);
     }
+    k1 = k0;
   }
 }
 
-// Phase 2: the owned particles' sums in pair order: the boundary contributions they
-// receive (all from earlier ranges), then the owned pairs in order.
+// The walk: the owned particles' sums start at zero, then take the owned pairs in
+// descending order (boundary pairs: i's share only).
 template <bool Rot, class Kernel>
-[[gnu::flatten, gnu::noinline]] void own_pairs(const Kernel& kernel, const ThreadPartition& tp, int tid, ThreadResults& my,
-                                               const PairSlots& out) {
+[[gnu::flatten, gnu::noinline]] void walk_pairs(const Kernel& kernel, const ThreadPartition& tp, int tid,
+                                                ThreadResults& my, const PairSlots& out) {
   const Kernel compute = kernel;  // a local copy: see PairKernel
-  Vec3* const Fp = out.Fp;
-  Vec3* const Tp = out.Tp;
   const std::size_t pb = tp.particle_begin[std::size_t(tid)], pe = tp.particle_begin[std::size_t(tid) + 1];
   for (std::size_t q = pb; q < pe; ++q) {
-    Vec3 F = Vec3::Zero(), T = Vec3::Zero();
-    for (std::uint32_t e = tp.in_start[q]; e < tp.in_start[q + 1]; ++e) {
-      const std::uint32_t k = tp.in_pair[e];
-      if (!out.touch[k]) continue;
-      F -= out.pair_F[k];
-      if constexpr (Rot) T += out.pair_Tj[k];
-    }
-    Fp[q] = F;
-    if constexpr (Rot) Tp[q] = T;
+    out.Fp[q].setZero();
+    if constexpr (Rot) out.Tp[q].setZero();
   }
   const std::uint8_t* const is_boundary = tp.is_boundary.data();
   const std::size_t kb = tp.pair_begin[std::size_t(tid)], ke = tp.pair_begin[std::size_t(tid) + 1];
   if constexpr (!Kernel::bonds) {
-    own_pairs_batched<Rot, Kernel::friction>(compute, kb, ke, is_boundary, my, out);
+    walk_batched<Rot, Kernel::friction>(compute, kb, ke, is_boundary, my, out);
     return;
   }
-  for (std::size_t k = kb; k < ke; ++k) {
+  for (std::size_t k = ke; k-- > kb;) {
     const std::uint32_t i = compute.I[k], j = compute.J[k];
-    if (is_boundary[k]) {
-      add_boundary_to_i<Rot>(out, k, i);
+    Vec3 Fi, Ti, Tj;
+    if (!compute(k, i, j, my, Fi, Ti, Tj)) {
+      if (is_boundary[k]) [[unlikely]] clear_slot(out, k);
       continue;
     }
-    Vec3 Fi, Ti, Tj;
-    if (!compute(k, i, j, my, Fi, Ti, Tj)) continue;
-    out.pair_F[k] = Fi;  // for virial_stress()
-    Fp[i] += Fi;
-    Fp[j] -= Fi;
-    if constexpr (Rot) {
-      Tp[i] += Ti;
-      Tp[j] += Tj;
-    }
+    add_pair<Rot>(out, k, i, j, is_boundary[k], Fi, Ti, Tj);
+  }
+}
+
+// After the barrier: the boundary contributions an owned particle q receives, the last of
+// its pair terms (descending pair order).
+template <bool Rot>
+[[gnu::always_inline]] inline void add_received(const ThreadPartition& tp, const PairSlots& out, std::size_t q, Vec3& F,
+                                                Vec3& T) {
+  for (std::uint32_t e = tp.in_start[q]; e < tp.in_start[q + 1]; ++e) {
+    F -= out.received_F[e];
+    if constexpr (Rot) T -= out.received_T[e];
   }
 }
 
@@ -538,8 +506,13 @@ struct ParticleFinish {
     T += pl.torque[q];
   }
 
-  template <bool Rot>
-  [[gnu::flatten, gnu::noinline]] void run(std::size_t pb, std::size_t pe, ThreadResults& my) const {
+  // The owned particles [pb, pe): first those that receive no boundary contribution, then
+  // (after `wait_walks`: the earlier ranges' walks are done and their slots written) those
+  // that do, tp.receivers[rb, re).
+  template <bool Rot, class Wait>
+  [[gnu::flatten, gnu::noinline]] void run(const ThreadPartition& tp, const PairSlots& out, std::size_t pb,
+                                           std::size_t pe, std::size_t rb, std::size_t re, ThreadResults& my,
+                                           const Wait& wait_walks) const {
     // Raw pointers and the platens' planes in locals: the byte stores to the touching flags
     // would otherwise make the compiler reload every vector's data pointer per particle.
     Vec3* __restrict const X = p.x.data();
@@ -557,10 +530,11 @@ struct ParticleFinish {
     for (std::size_t s = 0; s < nplat; ++s)
       pls[s] = {platens[s].point, platens[s].normal, platens[s].velocity, contacts[s].touching.data(),
                 contacts[s].tangential.data(), contacts[s].force.data(), contacts[s].torque.data()};
-    for (std::size_t q = pb; q < pe; ++q) {
+    auto one = [&](std::size_t q) {
       Vec3 F = Fv[q];
       Vec3 T = Vec3::Zero();
       if constexpr (Rot) T = Tv[q];
+      add_received<Rot>(tp, out, q, F, T);
       const Vec3 xq = X[q];
       const double rq = Rv[q];
       for (std::size_t s = 0; s < nplat; ++s) {
@@ -589,7 +563,14 @@ struct ParticleFinish {
         if (freeze && Vv[q].squaredNorm() * Mv[q] < esc2 * r3) ++my.leaving;
         else my.first_bad = std::min(my.first_bad, q);
       }
-    }
+    };
+    const std::uint32_t* const in_start = tp.in_start.data();
+    for (std::size_t q = pb; q < pe; ++q)
+      if (in_start[q] == in_start[q + 1]) one(q);
+    wait_walks();
+    for (std::size_t r = rb; r < re; ++r) one(tp.receivers[r]);
+    // (the platen totals are summed in particle order: forces_pass)
+    for (std::size_t s = 0; s < nplat; ++s) std::sort(my.platen_touching[s].begin(), my.platen_touching[s].end());
   }
 };
 }  // namespace
@@ -601,6 +582,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   std::vector<ThreadResults> results(static_cast<std::size_t>(nth));
   std::vector<double> drift_max(static_cast<std::size_t>(nth), 0.0);
   SpinBarrier barrier(nth);
+  const std::unique_ptr<DoneFlag[]> walked(new DoneFlag[std::size_t(nth)]);
   const double rebuild_limit = rebuild_d2();
   // Contacts change as the sample deforms: the cost-balanced partition is redone now and then.
   const bool stale_partition = nth > 1 && step_count - partition.made_at_step >= ThreadPartition::kMaxAge;
@@ -623,10 +605,14 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     ThreadResults& my = results[std::size_t(tid)];
     if (stepping) {
       const std::size_t N = p.size();
-      drift_max[std::size_t(tid)] = kick_drift<Rot>(p, x_at_build, N * std::size_t(tid) / std::size_t(nth),
-                                                    N * std::size_t(tid + 1) / std::size_t(nth), dt);
       // Read before the barrier: thread 0 may change the partition after it.
       const bool repartition = !partition.valid || partition.threads != nth || stale_partition;
+      // The particles of the last force pass, if it had as many threads (their data stays on
+      // this core); any split gives the same results.
+      const bool same = partition.valid && partition.threads == nth;
+      const std::size_t b = same ? partition.particle_begin[std::size_t(tid)] : N * std::size_t(tid) / std::size_t(nth);
+      const std::size_t e = same ? partition.particle_begin[std::size_t(tid) + 1] : N * std::size_t(tid + 1) / std::size_t(nth);
+      drift_max[std::size_t(tid)] = kick_drift<Rot>(p, x_at_build, b, e, dt);
       if (tid == 0) {
         for (auto& pl : platens) pl.point += dt * pl.velocity;
         ++step_count;
@@ -666,14 +652,17 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
           pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
           Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), history.view(), h_dt,
           {strain_rate[0], strain_rate[1], strain_rate[2]}, strain_rate != Vec3::Zero()};
-      const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), pairs.torque_on_i.data(),
-                            pairs.torque_on_j.data(), pairs.touching.data()};
-      if (!tp.boundary.empty()) {
-        boundary_pairs<Rot>(compute, tp, tid, my, slots);
-        barrier.wait();
-      }
-      own_pairs<Rot>(compute, tp, tid, my, slots);
-      finish.run<Rot>(tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1], my);
+      const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), tp.slot.data(),
+                            partition.received_F.data(), partition.received_T.data()};
+      walk_pairs<Rot>(compute, tp, tid, my, slots);
+      walked[std::size_t(tid)].set();
+      // Particles that receive boundary contributions wait for the walks of the earlier
+      // ranges (they send them: no later range does).
+      const auto wait_walks = [&] {
+        for (int u = 0; u < tid; ++u) walked[std::size_t(u)].wait();
+      };
+      finish.run<Rot>(tp, slots, tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1],
+                      tp.receiver_begin[std::size_t(tid)], tp.receiver_begin[std::size_t(tid) + 1], my, wait_walks);
     }
   }
   if (error) std::rethrow_exception(error);

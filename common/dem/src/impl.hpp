@@ -30,10 +30,9 @@ struct PairList {
   // damping coefficient 2 beta sqrt(m* k_N) (saves divisions and a square root per pair
   // and step).
   std::vector<double> R_star, inv_R_star, m_star, bridge_damping;
-  // Results of the last force pass: force on i (on j: minus it), torques on i and on j
-  // (torques: boundary pairs of the thread partition only). Valid only where `touching` is
-  // set: other slots are stale.
-  std::vector<Vec3> force_on_i, torque_on_i, torque_on_j;
+  // Result of the last force pass: force on i (on j: minus it). Valid only where
+  // `touching` is set: other slots are stale.
+  std::vector<Vec3> force_on_i;
   std::vector<std::uint8_t> touching;  // in contact (or bonded) at the last step
 
   std::size_t size() const { return i.size(); }
@@ -42,22 +41,26 @@ struct PairList {
 
 // How the force pass shares the work among threads (forces.cpp): thread t owns the
 // particles [particle_begin[t], particle_begin[t + 1]) and the pairs whose i is one of them,
-// [pair_begin[t], pair_begin[t + 1]). Boundary pairs (j beyond the owner's range) are
-// computed first into their slots; in_start/in_pair list, per particle, the boundary pairs
-// it is j of, in pair order. Rebuilt after each neighbour build or thread-count change.
+// [pair_begin[t], pair_begin[t + 1]). Boundary pairs (is_boundary: j beyond the owner's
+// range) leave j's share in their slot (slot[k]): the slots of the boundary pairs particle
+// q is j of are [in_start[q], in_start[q + 1]), in descending pair order, so that q's owner
+// reads them in a row (received_F, received_T: written by the pairs' owners in each pass,
+// read by q's owner after the barrier). Rebuilt after each neighbour build or
+// thread-count change, and every kMaxAge steps (the step count at which it was made:
+// made_at_step) as contacts change the cost balance. Speed only: results do not depend on
+// the partition.
 struct ThreadPartition {
   int threads = 0;
   bool valid = false;
   std::vector<std::uint32_t> particle_begin;
   std::vector<std::size_t> pair_begin;
-  std::vector<std::uint32_t> boundary;
   std::vector<std::uint8_t> is_boundary;
-  std::vector<std::uint32_t> in_start, in_pair;
-  // --- issue 12 (load balance), speed only: results do not depend on the partition ---
-  // The boundary pairs computed by thread t in phase 1: boundary[boundary_begin[t] ..
-  // boundary_begin[t + 1]), cut by estimated cost; the step count at which the partition
-  // was made (it is redone every ThreadPartition::kMaxAge steps as contacts change).
-  std::vector<std::size_t> boundary_begin;
+  std::vector<std::uint32_t> in_start, slot;
+  std::vector<Vec3> received_F, received_T;
+  // The particles with boundary pairs to receive, per owner t: receivers[receiver_begin[t] ..
+  // receiver_begin[t + 1]), ascending.
+  std::vector<std::uint32_t> receivers;
+  std::vector<std::size_t> receiver_begin;
   long long made_at_step = 0;
   static constexpr long long kMaxAge = 500;
 };

@@ -167,8 +167,6 @@ void System::Impl::build_end() {
   history = std::move(merged_history);
   const std::size_t np = pairs.size();
   pairs.force_on_i.assign(np, Vec3::Zero());
-  pairs.torque_on_i.assign(np, Vec3::Zero());
-  pairs.torque_on_j.assign(np, Vec3::Zero());
   pairs.touching.assign(np, 0);
   partition.valid = false;
   pair_constants();

@@ -50,6 +50,29 @@ class SpinBarrier {
   std::atomic<int> generation_{0};
 };
 
+// A one-shot signal of a pass: set once by its thread, awaited by others with the
+// SpinBarrier's wait policy.
+class DoneFlag {
+ public:
+  void set() {
+    done_.store(1, std::memory_order_release);
+    done_.notify_all();
+  }
+  void wait() {
+    for (int s = 0; s < kSpins; ++s) {
+      if (done_.load(std::memory_order_acquire)) return;
+#if defined(__SSE2__)
+      _mm_pause();
+#endif
+    }
+    while (!done_.load(std::memory_order_acquire)) done_.wait(0, std::memory_order_acquire);
+  }
+
+ private:
+  static constexpr int kSpins = 4000;
+  alignas(64) std::atomic<int> done_{0};
+};
+
 // The policy, in the tuner's own clock (the sum of the step times it is given, so that
 // tests can feed it synthetic times). Step times are compared by their mean over windows
 // of at least kMeasureSteps steps and kMeasureSeconds: on a host shared with another busy

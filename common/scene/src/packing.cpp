@@ -20,8 +20,9 @@ std::string packing_key(const PackingSpec& s) {
   os.precision(6);
   // Bump the version whenever the algorithm or the engine changes the packing it makes:
   // cached packings of an older version are then not reused. (v3: the engine computes
-  // its 3-vector arithmetic in scalar code since issue 12, which changes the last bits.)
-  os << "packing-v3-n" << s.particles << "-s" << s.spread << "-seed" << s.seed << "-mu" << s.friction
+  // its 3-vector arithmetic in scalar code since issue 12, which changes the last bits;
+  // v4: particles sum their pair terms in descending pair order, issue 12, docs/BENCHMARKS.md.)
+  os << "packing-v4-n" << s.particles << "-s" << s.spread << "-seed" << s.seed << "-mu" << s.friction
      << "-p" << s.pressure << "-phi0" << s.initial_fraction;
   return os.str();
 }

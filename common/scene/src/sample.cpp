@@ -27,14 +27,47 @@ Sample cut_sample(const Packing& packing, int n, std::uint64_t seed, double diam
     dist[i] = {d.squaredNorm(), std::uint32_t(i)};
   }
   std::partial_sort(dist.begin(), dist.begin() + n, dist.end());
-  std::sort(dist.begin(), dist.begin() + n, [](auto& a, auto& b) { return a.second < b.second; });
+  std::vector<std::uint32_t> chosen(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) chosen[std::size_t(k)] = dist[std::size_t(k)].second;
+  std::vector<Vec3> chosen_x(static_cast<std::size_t>(n));
+  for (int k = 0; k < n; ++k) chosen_x[std::size_t(k)] = rel[chosen[std::size_t(k)]];
   Sample s;
-  for (int k = 0; k < n; ++k) {
-    s.x.push_back(rel[dist[k].second] * diameter);
-    s.r.push_back(packing.r[dist[k].second] * diameter);
+  for (const std::uint32_t k : spatial_order(chosen_x)) {
+    s.x.push_back(rel[chosen[k]] * diameter);
+    s.r.push_back(packing.r[chosen[k]] * diameter);
   }
   centre_on_centroid(s);
   return s;
+}
+
+namespace {
+// Recursive coordinate bisection of idx[b, e) (a leaf: at most kLeaf particles).
+void bisect(const std::vector<Vec3>& x, std::vector<std::uint32_t>& idx, std::size_t b, std::size_t e) {
+  constexpr std::size_t kLeaf = 16;
+  if (e - b <= kLeaf) return;
+  Vec3 lo = x[idx[b]], hi = lo;
+  for (std::size_t q = b; q < e; ++q) {
+    lo = lo.cwiseMin(x[idx[q]]);
+    hi = hi.cwiseMax(x[idx[q]]);
+  }
+  int axis = 0;
+  (hi - lo).maxCoeff(&axis);
+  const std::size_t m = b + (e - b) / 2;
+  // (ties by index: the order depends on the positions only)
+  std::nth_element(idx.begin() + std::ptrdiff_t(b), idx.begin() + std::ptrdiff_t(m), idx.begin() + std::ptrdiff_t(e),
+                   [&](std::uint32_t a, std::uint32_t c) {
+                     return x[a][axis] < x[c][axis] || (x[a][axis] == x[c][axis] && a < c);
+                   });
+  bisect(x, idx, b, m);
+  bisect(x, idx, m, e);
+}
+}  // namespace
+
+std::vector<std::uint32_t> spatial_order(const std::vector<Vec3>& x) {
+  std::vector<std::uint32_t> idx(x.size());
+  std::iota(idx.begin(), idx.end(), 0u);
+  bisect(x, idx, 0, idx.size());
+  return idx;
 }
 
 void centre_on_centroid(Sample& s) {

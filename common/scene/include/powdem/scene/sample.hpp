@@ -15,8 +15,19 @@ struct Sample {
 };
 
 // The n particles nearest to a random centre of the periodic packing (images unwrapped),
-// scaled from unit mean diameter to `diameter` metres. The centre comes from `seed`.
+// scaled from unit mean diameter to `diameter` metres, in spatial_order. The centre comes
+// from `seed`.
 Sample cut_sample(const Packing& packing, int n, std::uint64_t seed, double diameter);
+
+// An order of the points x in which neighbours are close in index: recursive coordinate
+// bisection (halves by count across the longest extent, down to 16 points), the result a
+// permutation (order[k] = the point at position k). The engine's threads own contiguous
+// index ranges (docs/BENCHMARKS.md, issue 12): in this order two threads meet across one
+// plane through the sample, and the pairs they share (and the memory their cores
+// exchange each step) are fewer than in the packing's order (random: 80 % of one thread's
+// pairs crossed to the other) or in order of distance from the centre (a spherical cut,
+// 2.3x the pairs of this one).
+std::vector<std::uint32_t> spatial_order(const std::vector<dem::Vec3>& x);
 
 // Radius of the smallest sphere about the centroid enclosing every particle (the open box,
 // the sphere of internal_density). One protruding surface particle sets it.
