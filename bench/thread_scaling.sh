@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Two threads against one, on an idle host and on a shared one: powdem-bench on the shared
-# 5000-particle sample (bench/lammps/agglomerate_5000.txt), agglomerate and aggregate, with
+# 5000-particle sample (bench/lammps/agglomerate_5000.txt, put in spatial order by the
+# bench) and on powdem's own 5000-particle sample (cut from the cached packing: what a
+# crushing job runs), agglomerate and aggregate, with
 # 1 thread, 2 threads fixed (--thread-policy fixed: every step on both threads) and 2 threads
 # adaptive (the engine's default: it may run steps on fewer threads when it measures that to
 # be faster), each without and with --background-load (a child process keeps one core busy).
@@ -20,15 +22,19 @@ sample="$here/lammps/agglomerate_5000.txt"
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 configs=("1 fixed" "2 fixed" "2 adaptive")
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "| scene | background load | threads | policy | particle-steps/s (median of $repeats) | min | max | steps per thread count (last run) |"
-echo "|---|---|---|---|---|---|---|---|"
+echo "| sample | scene | background load | threads | policy | particle-steps/s (median of $repeats) | min | max | steps per thread count (last run) |"
+echo "|---|---|---|---|---|---|---|---|---|"
+for src in shared own; do
+if [ "$src" = shared ]; then sample_args=(--sample "$sample"); else sample_args=(); fi
 for scene in agglomerate aggregate; do
   for bg in "" "--background-load"; do
+    # (the own sample's background-load rows: the shared sample's show the fallback)
+    if [ "$src" = own ] && [ -n "$bg" ]; then continue; fi
     declare -A vals=() used=()
     for _ in $(seq "$repeats"); do
       for c in "${configs[@]}"; do
         set -- $c
-        out=$("$bench" --scene "$scene" --threads "$1" --thread-policy "$2" --steps "$steps" --sample "$sample" $bg --json)
+        out=$("$bench" --scene "$scene" --threads "$1" --thread-policy "$2" --steps "$steps" "${sample_args[@]}" $bg --json)
         vals[$c]+="$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])') "
         used[$c]=$(echo "$out" | python3 -c 'import json,sys; print(json.dumps(json.load(sys.stdin)["threads_used"]).replace(" ", ""))')
       done
@@ -36,10 +42,11 @@ for scene in agglomerate aggregate; do
     for c in "${configs[@]}"; do
       set -- $c
       v=$(printf '%s\n' ${vals[$c]})
-      printf '| %s | %s | %s | %s | %.3g | %.3g | %.3g | %s |\n' "$scene" "$([ -n "$bg" ] && echo yes || echo no)" "$1" "$2" \
+      printf '| %s | %s | %s | %s | %s | %.3g | %.3g | %.3g | %s |\n' "$src" "$scene" "$([ -n "$bg" ] && echo yes || echo no)" "$1" "$2" \
         "$(echo "$v" | median)" "$(echo "$v" | sort -g | head -1)" "$(echo "$v" | sort -g | tail -1)" "${used[$c]}"
     done
   done
+done
 done
 pss() { python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["particle_steps_per_second"])' "$1"; }
 tmp=$(mktemp -d)
@@ -52,7 +59,7 @@ for scene in agglomerate aggregate; do
     v+="$(python3 -c 'import sys; print(float(sys.argv[1]) + float(sys.argv[2]))' "$(pss "$tmp/a.json")" "$(pss "$tmp/b.json")") "
   done
   v=$(printf '%s\n' $v)
-  printf '| %s | no | 2 x 1 | independent processes (sum) | %.3g | %.3g | %.3g | - |\n' "$scene" \
+  printf '| shared | %s | no | 2 x 1 | independent processes (sum) | %.3g | %.3g | %.3g | - |\n' "$scene" \
     "$(echo "$v" | median)" "$(echo "$v" | sort -g | head -1)" "$(echo "$v" | sort -g | tail -1)"
 done
 rm -rf "$tmp"
