@@ -8,10 +8,11 @@
 // owns the particles [b_t, b_t+1) and the pairs whose i is one of them (a contiguous range
 // of the list). It walks its pairs from the last down, adding each result to i and, when
 // j is its own too, to j. A pair whose j lies beyond the owner's range (a boundary pair)
-// leaves j's share in the pair's slots instead. After one barrier each thread ends its
-// particles' sums with the boundary contributions they receive: they come from pairs
-// (i', j) with i' in an earlier range, the lowest pair indices of j's, so the last ones in
-// descending order. Every particle thus adds the same terms in the same order for any
+// leaves j's share in the pair's slot instead. Each thread ends the sums of its particles
+// that receive such contributions with them, once the earlier ranges' walks are done (a
+// done flag per thread; the other particles are finished first, without waiting): they
+// come from pairs (i', j) with i' in an earlier range, the lowest pair indices of j's, so
+// the last ones in descending order. Every particle thus adds the same terms in the same order for any
 // thread count: bitwise identical results with 1 or N threads. Then, still per owned
 // particle: platen contacts, second kick and guards.
 //
@@ -129,6 +130,7 @@ void System::Impl::partition_threads(int threads) {
   std::vector<std::uint32_t> fill(tp.in_start.begin() + 1, tp.in_start.end());
   for (std::uint32_t k : boundary) tp.slot[k] = --fill[pairs.j[k]];
   tp.received_F.assign(boundary.size(), Vec3::Zero());
+  tp.received_T.assign(boundary.size(), Vec3::Zero());
   // The particles that receive some, per owner in ascending order.
   tp.receivers.clear();
   tp.receiver_begin.assign(std::size_t(threads) + 1, 0);
@@ -138,7 +140,6 @@ void System::Impl::partition_threads(int threads) {
       if (tp.in_start[q] != tp.in_start[q + 1]) tp.receivers.push_back(q);
   }
   tp.receiver_begin[std::size_t(threads)] = tp.receivers.size();
-  tp.received_T.assign(boundary.size(), Vec3::Zero());
   tp.valid = true;
 }
 
@@ -303,7 +304,7 @@ struct PairSlots {
 };
 
 // A pair's result in the walk: all of it to i; to j, or into the pair's slot when j
-// belongs to a later range (a boundary pair, added by j's owner after the barrier).
+// belongs to a later range (a boundary pair, added by j's owner after this walk).
 template <bool Rot>
 [[gnu::always_inline]] inline void add_pair(const PairSlots& out, std::size_t k, std::uint32_t i, std::uint32_t j,
                                             bool boundary, const Vec3& Fi, const Vec3& Ti, const Vec3& Tj) {
@@ -442,8 +443,8 @@ template <bool Rot, class Kernel>
   }
 }
 
-// After the barrier: the boundary contributions an owned particle q receives, the last of
-// its pair terms (descending pair order).
+// Once the earlier ranges' walks are done: the boundary contributions an owned particle q
+// receives, the last of its pair terms (descending pair order).
 template <bool Rot>
 [[gnu::always_inline]] inline void add_received(const ThreadPartition& tp, const PairSlots& out, std::size_t q, Vec3& F,
                                                 Vec3& T) {
