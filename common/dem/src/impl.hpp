@@ -45,7 +45,7 @@ struct PairList {
 // range) leave j's share in their slot (slot[k]): the slots of the boundary pairs particle
 // q is j of are [in_start[q], in_start[q + 1]), in descending pair order, so that q's owner
 // reads them in a row (received_F, received_T: written by the pairs' owners in each pass,
-// read by q's owner after the barrier). Rebuilt after each neighbour build or
+// read by q's owner once their walks are done). Rebuilt after each neighbour build or
 // thread-count change, and every kMaxAge steps (the step count at which it was made:
 // made_at_step) as contacts change the cost balance. Speed only: results do not depend on
 // the partition.

@@ -41,10 +41,15 @@ Sample cut_sample(const Packing& packing, int n, std::uint64_t seed, double diam
 }
 
 namespace {
-// Recursive coordinate bisection of idx[b, e) (a leaf: at most kLeaf particles).
+// Recursive coordinate bisection of idx[b, e) (a leaf: at most kLeaf particles, by index).
+// Each half is the unique set of the smallest (coordinate, index) and each leaf is sorted,
+// so the order does not depend on how the standard library arranges nth_element's output.
 void bisect(const std::vector<Vec3>& x, std::vector<std::uint32_t>& idx, std::size_t b, std::size_t e) {
   constexpr std::size_t kLeaf = 16;
-  if (e - b <= kLeaf) return;
+  if (e - b <= kLeaf) {
+    std::sort(idx.begin() + std::ptrdiff_t(b), idx.begin() + std::ptrdiff_t(e));
+    return;
+  }
   Vec3 lo = x[idx[b]], hi = lo;
   for (std::size_t q = b; q < e; ++q) {
     lo = lo.cwiseMin(x[idx[q]]);
