@@ -599,10 +599,11 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
                               stepping, guards.check_domain, guards.freeze_escaped,
                               guards.escape_speed_limit * guards.escape_speed_limit * material.E * 4.0 / 3.0 * dem::pi};
 
-#pragma omp parallel num_threads(nth)
-  {
+  // One thread's share of the pass. On one thread it is called directly: an OpenMP region
+  // of one thread still ends in libgomp's team barrier, a futex call per step (~2 % of a
+  // 500-particle replica's step).
+  const auto share = [&](const int tid) {
     flush_denormals();
-    const int tid = omp_get_thread_num();
     ThreadResults& my = results[std::size_t(tid)];
     if (stepping) {
       const std::size_t N = p.size();
@@ -656,7 +657,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), tp.slot.data(),
                             partition.received_F.data(), partition.received_T.data()};
       walk_pairs<Rot>(compute, tp, tid, my, slots);
-      walked[std::size_t(tid)].set();
+      if (nth > 1) walked[std::size_t(tid)].set();  // (a futex call each: not on one thread)
       // Particles that receive boundary contributions wait for the walks of the earlier
       // ranges (they send them: no later range does).
       const auto wait_walks = [&] {
@@ -665,6 +666,12 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       finish.run<Rot>(tp, slots, tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1],
                       tp.receiver_begin[std::size_t(tid)], tp.receiver_begin[std::size_t(tid) + 1], my, wait_walks);
     }
+  };
+  if (nth == 1) {
+    share(0);
+  } else {
+#pragma omp parallel num_threads(nth)
+    share(omp_get_thread_num());
   }
   if (error) std::rethrow_exception(error);
 
