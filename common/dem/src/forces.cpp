@@ -657,7 +657,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), tp.slot.data(),
                             partition.received_F.data(), partition.received_T.data()};
       walk_pairs<Rot>(compute, tp, tid, my, slots);
-      if (nth > 1) walked[std::size_t(tid)].set();  // (a futex call each: not on one thread)
+      if (nth > 1) walked[std::size_t(tid)].set();  // (on one thread nobody waits)
       // Particles that receive boundary contributions wait for the walks of the earlier
       // ranges (they send them: no later range does).
       const auto wait_walks = [&] {

@@ -27,7 +27,7 @@ class SpinBarrier {
  public:
   explicit SpinBarrier(int threads) : threads_(threads) {}
   void wait() {
-    if (threads_ == 1) return;  // (notify_all below is a futex call: none on one thread)
+    if (threads_ == 1) return;  // (nothing to wait for)
     const int gen = generation_.load(std::memory_order_acquire);
     if (arrived_.fetch_add(1, std::memory_order_acq_rel) == threads_ - 1) {
       arrived_.store(0, std::memory_order_relaxed);
