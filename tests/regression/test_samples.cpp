@@ -23,7 +23,7 @@ dem::Vec3 centroid(const scene::Sample& s) {
 }  // namespace
 
 // The particles of [b, m) and [m, e) lie on either side of a plane normal to some axis.
-bool split_by_plane(const scene::Sample& s, std::size_t b, std::size_t m, std::size_t e) {
+static bool split_by_plane(const scene::Sample& s, std::size_t b, std::size_t m, std::size_t e) {
   for (int k = 0; k < 3; ++k) {
     double hi = -1e300, lo = 1e300;
     for (std::size_t q = b; q < m; ++q) hi = std::max(hi, s.x[q][k]);
