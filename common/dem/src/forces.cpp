@@ -570,8 +570,10 @@ struct ParticleFinish {
       if (in_start[q] == in_start[q + 1]) one(q);
     wait_walks();
     for (std::size_t r = rb; r < re; ++r) one(tp.receivers[r]);
-    // (the platen totals are summed in particle order: forces_pass)
-    for (std::size_t s = 0; s < nplat; ++s) std::sort(my.platen_touching[s].begin(), my.platen_touching[s].end());
+    // The platen totals are summed in particle order (force_pass): with receivers finished
+    // last, the lists need sorting; without (one thread, the first range) they are in order.
+    if (rb < re)
+      for (std::size_t s = 0; s < nplat; ++s) std::sort(my.platen_touching[s].begin(), my.platen_touching[s].end());
   }
 };
 }  // namespace
@@ -583,7 +585,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   std::vector<ThreadResults> results(static_cast<std::size_t>(nth));
   std::vector<double> drift_max(static_cast<std::size_t>(nth), 0.0);
   SpinBarrier barrier(nth);
-  const std::unique_ptr<DoneFlag[]> walked(new DoneFlag[std::size_t(nth)]);
+  const std::unique_ptr<DoneFlag[]> walked(nth > 1 ? new DoneFlag[std::size_t(nth)] : nullptr);
   const double rebuild_limit = rebuild_d2();
   // Contacts change as the sample deforms: the cost-balanced partition is redone now and then.
   const bool stale_partition = nth > 1 && step_count - partition.made_at_step >= ThreadPartition::kMaxAge;

@@ -23,6 +23,19 @@
 
 namespace powdem::dem {
 
+// The wait policy of both: spin for a few microseconds, then sleep in the kernel until `a`
+// no longer holds `value`.
+inline void wait_while_equal(const std::atomic<int>& a, int value) {
+  constexpr int kSpins = 4000;  // ~10-50 us of pause instructions
+  for (int s = 0; s < kSpins; ++s) {
+    if (a.load(std::memory_order_acquire) != value) return;
+#if defined(__SSE2__)
+    _mm_pause();
+#endif
+  }
+  while (a.load(std::memory_order_acquire) == value) a.wait(value, std::memory_order_acquire);
+}
+
 class SpinBarrier {
  public:
   explicit SpinBarrier(int threads) : threads_(threads) {}
@@ -35,17 +48,10 @@ class SpinBarrier {
       generation_.notify_all();
       return;
     }
-    for (int s = 0; s < kSpins; ++s) {
-      if (generation_.load(std::memory_order_acquire) != gen) return;
-#if defined(__SSE2__)
-      _mm_pause();
-#endif
-    }
-    while (generation_.load(std::memory_order_acquire) == gen) generation_.wait(gen, std::memory_order_acquire);
+    wait_while_equal(generation_, gen);
   }
 
  private:
-  static constexpr int kSpins = 4000;  // ~10-50 us of pause instructions
   const int threads_;
   std::atomic<int> arrived_{0};
   std::atomic<int> generation_{0};
@@ -59,18 +65,9 @@ class DoneFlag {
     done_.store(1, std::memory_order_release);
     done_.notify_all();
   }
-  void wait() {
-    for (int s = 0; s < kSpins; ++s) {
-      if (done_.load(std::memory_order_acquire)) return;
-#if defined(__SSE2__)
-      _mm_pause();
-#endif
-    }
-    while (!done_.load(std::memory_order_acquire)) done_.wait(0, std::memory_order_acquire);
-  }
+  void wait() { wait_while_equal(done_, 0); }
 
  private:
-  static constexpr int kSpins = 4000;
   alignas(64) std::atomic<int> done_{0};
 };
 
