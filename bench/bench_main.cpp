@@ -5,6 +5,7 @@
 //   powdem-bench --scene agglomerate|aggregate|repulsive --threads N --steps K
 //                [--sample FILE [--file-order]] [--export FILE] [--particles 5000] [--json]
 //                [--thread-policy adaptive|fixed] [--background-load] [--step-times FILE]
+//                [--isa auto|generic|avx2]
 //
 // --sample crushes the particles of an "x y z r" file (metres) instead of cutting one from
 // the cached packing, so the very same particles can be run in another code; they are put in
@@ -47,7 +48,7 @@ int main(int argc, char** argv) {
   int threads = 1, particles = 5000, packing_particles = 20000;
   long long steps = 2000;
   bool as_json = false, background_load = false, file_order = false;
-  std::string policy = "adaptive";
+  std::string policy = "adaptive", isa = "auto";
   app.add_option("--scene", scene_name, "agglomerate, aggregate or repulsive")
       ->check(CLI::IsMember({"agglomerate", "aggregate", "repulsive"}))->capture_default_str();
   app.add_option("--threads", threads, "OpenMP threads")->check(CLI::PositiveNumber)->capture_default_str();
@@ -62,7 +63,16 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"adaptive", "fixed"}))->capture_default_str();
   app.add_flag("--background-load", background_load, "a child process keeps one core busy while timing");
   app.add_option("--step-times", step_times_file, "write 'step seconds threads' per timed step");
+  app.add_option("--isa", isa, "force kernel: auto (the CPU's best, or POWDEM_ISA), generic or avx2")
+      ->check(CLI::IsMember({"auto", "generic", "avx2"}))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  try {
+    if (isa != "auto") dem::set_kernel_isa(isa == "avx2" ? dem::KernelIsa::Avx2 : dem::KernelIsa::Generic);
+    dem::kernel_isa();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "powdem-bench: --isa %s: %s\n", isa.c_str(), e.what());
+    return 2;
+  }
 
   omp_set_num_threads(threads);
   dem::set_default_thread_policy({policy == "adaptive"});
@@ -173,10 +183,11 @@ int main(int argc, char** argv) {
                       {"pairs", sys.pair_count()}, {"rebuilds", sys.rebuild_count() - rebuilds0},
                       {"bonds", setup.bonds}, {"breaks", sys.break_log().size()}, {"time_step", setup.time_step},
                       {"contacts", contacts}, {"thread_policy", policy}, {"threads_used", used},
-                      {"background_load", background_load},
+                      {"background_load", background_load}, {"kernel_isa", dem::kernel_isa_name(dem::kernel_isa())},
                       {"order", sample_file.empty() ? "cut_sample" : file_order ? "file" : "spatial"}};
   if (as_json) std::printf("%s\n", j.dump().c_str());
-  else std::printf("%s: %zu particles x %lld steps, %d threads: %.3f s, %.3g particle-steps/s\n", scene_name.c_str(), n, steps,
-                   threads, wall, double(n) * double(steps) / wall);
+  else std::printf("%s: %zu particles x %lld steps, %d threads, %s kernel: %.3f s, %.3g particle-steps/s\n",
+                   scene_name.c_str(), n, steps, threads, dem::kernel_isa_name(dem::kernel_isa()), wall,
+                   double(n) * double(steps) / wall);
   return 0;
 }

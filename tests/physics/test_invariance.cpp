@@ -1,5 +1,9 @@
-// Invariances: objectivity of the tangential history, periodic images, thread count.
+// Invariances: objectivity of the tangential history, periodic images, thread count,
+// instruction set.
 #include <cmath>
+#include <cstdlib>
+#include <functional>
+#include <random>
 #include <omp.h>
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -139,4 +143,88 @@ TEST(Determinism, BitwiseIdenticalWithOneAndTwoThreads) {
     }
     if (ph.bonds) { EXPECT_GT(a.breaks, 0u) << "the aggregate case should break bonds"; }
   }
+}
+
+namespace {
+// A periodic cell of adhesive frictional spheres squeezed along z by the affine velocity
+// field (the compaction scene's kinematics: the batched contact loop's affine version).
+Snapshot run_periodic_cell() {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const int n = 400;
+  const double R = 50e-9, L = 1.3e-6;
+  std::vector<Vec3> x;
+  std::vector<double> r;
+  for (int i = 0; i < n; ++i) {
+    x.emplace_back(u(rng) * L, u(rng) * L, u(rng) * L);
+    r.push_back(R * (1.0 + 0.1 * (u(rng) - 0.5)));
+  }
+  dem::Domain dom;
+  dom.lo = Vec3::Zero();
+  dom.hi = Vec3::Constant(L);
+  dom.periodic = {true, true, true};
+  auto m = test::material(true);
+  m.damping = 0.05;
+  dem::Guards guards;
+  guards.max_overlap = 1e9;  // a random gas: first overlaps are large, and beside the point
+  dem::System s(dem::Particles::spheres(x, r, 6000.0, 1.0), dom, m, dem::Physics{true, true, false, true}, 10e-9,
+                guards);
+  s.set_time_step(0.2 * s.contact_time(dem::PlatenContact::Excluded));
+  const double shrink = 0.9995;
+  s.set_strain_rate(Vec3(0.0, 0.0, std::log(shrink) / s.time_step()));
+  double Lz = L;
+  for (int k = 0; k < 400; ++k) {
+    Lz *= shrink;
+    s.set_box(Vec3::Zero(), Vec3(L, L, Lz));
+    s.step();
+  }
+  return {s.particles().x, s.particles().f, s.particles().w, s.break_log().size()};
+}
+}  // namespace
+
+// The force kernel runs the baseline (SSE2) or the AVX2 code, chosen from the CPU
+// (KernelIsa): every lane does the same IEEE operations in the same order, so a replica
+// gives the same bits on any worker. Checked on the scalar bonded path, the batched contact
+// loop, and its affine version in a periodic cell.
+TEST(Determinism, SameBitsWithEveryInstructionSet) {
+  if (!dem::kernel_isa_supported(dem::KernelIsa::Avx2)) GTEST_SKIP() << "this CPU has no AVX2";
+  const dem::KernelIsa before = dem::kernel_isa();
+  struct Case {
+    const char* name;
+    std::function<Snapshot()> run;
+  };
+  const std::vector<Case> cases{
+      {"agglomerate", [] { return run_with_threads(1, dem::Physics{true, true, false, true}); }},
+      {"agglomerate, two threads", [] { return run_with_threads(2, dem::Physics{true, true, false, true}); }},
+      {"aggregate", [] { return run_with_threads(1, dem::Physics{true, true, true, true}); }},
+      {"repulsive, no rotation", [] { return run_with_threads(1, dem::Physics{false, true, false, false}); }},
+      {"periodic cell under strain", run_periodic_cell}};
+  for (const auto& c : cases) {
+    dem::set_kernel_isa(dem::KernelIsa::Generic);
+    const Snapshot a = c.run();
+    dem::set_kernel_isa(dem::KernelIsa::Avx2);
+    const Snapshot b = c.run();
+    ASSERT_EQ(a.x.size(), b.x.size());
+    double moved = 0.0;
+    for (std::size_t i = 0; i < a.x.size(); ++i) {
+      ASSERT_EQ(a.x[i], b.x[i]) << c.name << ": particle " << i;
+      ASSERT_EQ(a.f[i], b.f[i]) << c.name << ": particle " << i;
+      ASSERT_EQ(a.w[i], b.w[i]) << c.name << ": particle " << i;
+      moved = std::max(moved, a.f[i].norm());
+    }
+    EXPECT_GT(moved, 0.0) << c.name << ": no force at all, nothing compared";
+    EXPECT_EQ(a.breaks, b.breaks) << c.name;
+  }
+  dem::set_kernel_isa(before);
+}
+
+TEST(Determinism, KernelIsaNamesAndChoice) {
+  EXPECT_STREQ(dem::kernel_isa_name(dem::KernelIsa::Generic), "generic");
+  EXPECT_STREQ(dem::kernel_isa_name(dem::KernelIsa::Avx2), "avx2");
+  EXPECT_TRUE(dem::kernel_isa_supported(dem::KernelIsa::Generic));
+  // Without POWDEM_ISA the best the CPU has is chosen.
+  if (!std::getenv("POWDEM_ISA") && dem::kernel_isa_supported(dem::KernelIsa::Avx2))
+    EXPECT_EQ(dem::kernel_isa(), dem::KernelIsa::Avx2);
+  if (!dem::kernel_isa_supported(dem::KernelIsa::Avx2))
+    EXPECT_THROW(dem::set_kernel_isa(dem::KernelIsa::Avx2), std::invalid_argument);
 }

@@ -31,6 +31,7 @@
 #include <type_traits>
 #include <omp.h>
 #include "impl.hpp"
+#include "isa.hpp"
 #include "pair_evaluators.hpp"
 #include "threads.hpp"
 
@@ -376,7 +377,7 @@ template <bool Rot, bool Fric, class Kernel>
       ++nc;
     }
     // The contacts' forces, in one loop version per affine switch.
-    auto contacts = [&](auto with_affine) {
+    auto contacts = [&](auto with_affine) __attribute__((always_inline)) {  // (inlined into each entry point)
       for (int m = 0; m < nc; ++m) {
         const std::int64_t k = pair[m], i = pi[m], j = pj[m];
         const double ri = compute.Rad[i], rj = compute.Rad[j];
@@ -416,10 +417,11 @@ template <bool Rot, bool Fric, class Kernel>
 }
 
 // The walk: the owned particles' sums start at zero, then take the owned pairs in
-// descending order (boundary pairs: i's share only).
+// descending order (boundary pairs: i's share only). Inlined into one entry point per
+// instruction set (walk_pairs below).
 template <bool Rot, class Kernel>
-[[gnu::flatten, gnu::noinline]] void walk_pairs(const Kernel& kernel, const ThreadPartition& tp, int tid,
-                                                ThreadResults& my, const PairSlots& out) {
+[[gnu::always_inline]] inline void walk_pairs_body(const Kernel& kernel, const ThreadPartition& tp, int tid,
+                                                   ThreadResults& my, const PairSlots& out) {
   const Kernel compute = kernel;  // a local copy: see PairKernel
   const std::size_t pb = tp.particle_begin[std::size_t(tid)], pe = tp.particle_begin[std::size_t(tid) + 1];
   for (std::size_t q = pb; q < pe; ++q) {
@@ -441,6 +443,36 @@ template <bool Rot, class Kernel>
     }
     add_pair<Rot>(out, k, i, j, is_boundary[k], Fi, Ti, Tj);
   }
+}
+
+// The walk compiled twice: for the baseline x86-64 (SSE2) and for AVX2, chosen at run
+// time by kernel_isa() (isa.hpp). `flatten` inlines the whole walk, Eigen's small functions
+// included, into each entry point, so the AVX2 one is AVX2 code throughout, and no function
+// compiled for AVX2 is ever called from the baseline one. Both do the same IEEE operations
+// in the same order: vectorising four contacts per instruction instead of two changes no
+// lane's arithmetic, and the AVX2 target has no fused multiply-add ("fma" is not in the
+// target; -ffp-contract=off besides), so both give bitwise the same results
+// (test Determinism.SameBitsWithEveryInstructionSet).
+template <bool Rot, class Kernel>
+[[gnu::flatten, gnu::noinline]] void walk_pairs_generic(const Kernel& kernel, const ThreadPartition& tp, int tid,
+                                                        ThreadResults& my, const PairSlots& out) {
+  walk_pairs_body<Rot>(kernel, tp, tid, my, out);
+}
+#if POWDEM_HAVE_AVX2_KERNELS
+template <bool Rot, class Kernel>
+[[gnu::flatten, gnu::noinline, gnu::target("avx2")]] void walk_pairs_avx2(const Kernel& kernel,
+                                                                          const ThreadPartition& tp, int tid,
+                                                                          ThreadResults& my, const PairSlots& out) {
+  walk_pairs_body<Rot>(kernel, tp, tid, my, out);
+}
+#endif
+template <bool Rot, class Kernel>
+inline void walk_pairs(Isa isa, const Kernel& kernel, const ThreadPartition& tp, int tid, ThreadResults& my,
+                       const PairSlots& out) {
+#if POWDEM_HAVE_AVX2_KERNELS
+  if (isa == Isa::Avx2) return walk_pairs_avx2<Rot>(kernel, tp, tid, my, out);
+#endif
+  walk_pairs_generic<Rot>(kernel, tp, tid, my, out);
 }
 
 // Once the earlier ranges' walks are done: the boundary contributions an owned particle q
@@ -596,6 +628,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   Particles& p = particles;
   if (platens.size() > ThreadResults::kMaxPlatens) throw std::logic_error("too many platens");
   const double h_dt = history_dt;
+  const Isa isa = kernel_isa();
   const ParticleFinish finish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
                               physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
                               stepping, guards.check_domain, guards.freeze_escaped,
@@ -658,7 +691,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
           {strain_rate[0], strain_rate[1], strain_rate[2]}, strain_rate != Vec3::Zero()};
       const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), tp.slot.data(),
                             partition.received_F.data(), partition.received_T.data()};
-      walk_pairs<Rot>(compute, tp, tid, my, slots);
+      walk_pairs<Rot>(isa, compute, tp, tid, my, slots);
       if (nth > 1) walked[std::size_t(tid)].set();  // (on one thread nobody waits)
       // Particles that receive boundary contributions wait for the walks of the earlier
       // ranges (they send them: no later range does).

@@ -82,6 +82,21 @@ struct ThreadPolicy {
 // The policy of Systems constructed afterwards (process-wide default).
 void set_default_thread_policy(const ThreadPolicy& policy);
 
+// The instruction set of the force kernel (the pair walk, 85 % of a step): the baseline
+// x86-64 one (SSE2, two contacts per vector instruction) or AVX2 (four), chosen at run time
+// from the CPU, so one portable build runs the faster code where the CPU has it. Both give
+// bitwise the same results (docs/MODEL.md, Determinism). The environment variable
+// POWDEM_ISA=generic|avx2 overrides the choice (read at the first force pass).
+enum class KernelIsa { Generic, Avx2 };
+// The instruction set force passes use now (throws std::invalid_argument on a bad
+// POWDEM_ISA: an unknown name, or avx2 on a CPU without it).
+KernelIsa kernel_isa();
+const char* kernel_isa_name(KernelIsa isa);   // "generic", "avx2"
+bool kernel_isa_supported(KernelIsa isa);     // compiled in and the CPU has it
+// Process-wide, for all Systems (tests and benchmarks compare the two); throws
+// std::invalid_argument if not supported.
+void set_kernel_isa(KernelIsa isa);
+
 class System {
  public:
   System(Particles particles, Domain domain, Material material, Physics physics, double skin,

@@ -1,0 +1,15 @@
+#pragma once
+// The force kernel's instruction sets (KernelIsa, system.hpp): an AVX2 entry point is
+// compiled beside the baseline one where the compiler can target it (GCC or Clang on
+// x86-64) and the build is not already tuned beyond the baseline.
+#include "powdem/dem/system.hpp"
+
+#if defined(__x86_64__) && defined(__GNUC__)
+#define POWDEM_HAVE_AVX2_KERNELS 1
+#else
+#define POWDEM_HAVE_AVX2_KERNELS 0
+#endif
+
+namespace powdem::dem {
+using Isa = KernelIsa;
+}  // namespace powdem::dem
