@@ -184,8 +184,9 @@ Snapshot run_periodic_cell() {
 
 // The force kernel runs the baseline (SSE2) or the AVX2 code, chosen from the CPU
 // (KernelIsa): every lane does the same IEEE operations in the same order, so a replica
-// gives the same bits on any worker. Checked on the scalar bonded path, the batched contact
-// loop, and its affine version in a periodic cell.
+// gives the same bits on any worker. Checked on the batched contact loop (one and two
+// threads, with and without rotation), its affine version in a periodic cell, and the
+// bonded kernel (which runs the baseline code under either choice).
 TEST(Determinism, SameBitsWithEveryInstructionSet) {
   if (!dem::kernel_isa_supported(dem::KernelIsa::Avx2)) GTEST_SKIP() << "this CPU has no AVX2";
   const dem::KernelIsa before = dem::kernel_isa();

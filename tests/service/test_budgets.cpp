@@ -89,7 +89,12 @@ TEST(Budget, WorkerFailsAReplicaOverItsWallTimeAndTakesTheNext) {
   pool.workers.emplace_back(std::vector<std::string>{POWDEM_WORKER_PATH, "--connect", pool.co.endpoint, "--threads", "1",
                                                      "--heartbeat-ms", kPoolBeat, "--name", "w", "--max-replica-seconds", "1.5"},
                             pool.dir.file("w.log"), std::map<std::string, std::string>{{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
-  const long long slow = pool.submit(tiny("aggregate", 300, 0.2));  // ~10 M particle-steps: several seconds
+  // Loaded 4x slower than the default: ~40 M particle-steps, 5-20 s at 2-8 M particle-steps/s.
+  // (At the default rate, ~10 M particle-steps, it once finished within the 1.5 s budget
+  // when the kernel ran AVX2: the test must not hang on the engine's speed.)
+  json slow_spec = tiny("aggregate", 300, 0.2);
+  slow_spec["crush"]["numerics"] = {{"loading_rate", 5e-6}};
+  const long long slow = pool.submit(slow_spec);
   ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='failed'", 1, 60)) << pool.logs();
   const std::string error = query_text(pool.co.db, "SELECT error FROM replicas WHERE job_id=" + std::to_string(slow));
   EXPECT_NE(error.find("wall-time budget exceeded: "), std::string::npos) << error;

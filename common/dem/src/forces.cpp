@@ -150,7 +150,7 @@ void System::Impl::partition_threads(int threads) {
 // its constants and pointers in registers across the byte stores to `touching`.
 template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
 struct PairKernel {
-  static constexpr bool friction = Fric, bonds = Bond;
+  static constexpr bool friction = Fric, bonds = Bond, periodic = Per;
   HertzMindlinContact<Adh, Fric> contact;
   IntactBridge<Rot> intact;
   BrokenBridge<Adh, Fric, Rot> broken;
@@ -402,7 +402,7 @@ template <bool Rot, bool Fric, class Kernel>
         }
       }
     };
-    if (compute.affine) contacts(std::true_type{});
+    if (Kernel::periodic && compute.affine) contacts(std::true_type{});  // (one version without a cell)
     else contacts(std::false_type{});
     for (int m = 0; m < nc; ++m) {
       const std::size_t k = std::size_t(pair[m]);
@@ -446,13 +446,14 @@ template <bool Rot, class Kernel>
 }
 
 // The walk compiled twice: for the baseline x86-64 (SSE2) and for AVX2, chosen at run
-// time by kernel_isa() (isa.hpp). `flatten` inlines the whole walk, Eigen's small functions
-// included, into each entry point, so the AVX2 one is AVX2 code throughout, and no function
-// compiled for AVX2 is ever called from the baseline one. Both do the same IEEE operations
-// in the same order: vectorising four contacts per instruction instead of two changes no
-// lane's arithmetic, and the AVX2 target has no fused multiply-add ("fma" is not in the
-// target; -ffp-contract=off besides), so both give bitwise the same results
-// (test Determinism.SameBitsWithEveryInstructionSet).
+// time by kernel_isa() (isa.hpp). AVX2 serves the kernels without bonds, where the batched
+// contact loop then takes four contacts per instruction instead of two (+40-45 %).
+// `flatten` inlines the whole walk, Eigen's small functions included, into each entry
+// point, so the AVX2 one is AVX2 code throughout and no function compiled for AVX2 is ever
+// called from the baseline one. Both do the same IEEE operations in the same order: four
+// lanes instead of two change no lane's arithmetic, and the AVX2 target has no fused
+// multiply-add ("fma" is not in the target; -ffp-contract=off besides), so both give
+// bitwise the same results (test Determinism.SameBitsWithEveryInstructionSet).
 template <bool Rot, class Kernel>
 [[gnu::flatten, gnu::noinline]] void walk_pairs_generic(const Kernel& kernel, const ThreadPartition& tp, int tid,
                                                         ThreadResults& my, const PairSlots& out) {
@@ -470,7 +471,11 @@ template <bool Rot, class Kernel>
 inline void walk_pairs(Isa isa, const Kernel& kernel, const ThreadPartition& tp, int tid, ThreadResults& my,
                        const PairSlots& out) {
 #if POWDEM_HAVE_AVX2_KERNELS
-  if (isa == Isa::Avx2) return walk_pairs_avx2<Rot>(kernel, tp, tid, my, out);
+  // (Bonded kernels: the scalar bridge loop ran 3 % slower compiled for AVX2, and a batched
+  // bridge loop vectorised by the compiler 10-25 % slower than the scalar one with either
+  // instruction set (docs/BENCHMARKS.md, issue 12 session 9): the baseline code for them.)
+  if constexpr (!Kernel::bonds)
+    if (isa == Isa::Avx2) return walk_pairs_avx2<Rot>(kernel, tp, tid, my, out);
 #endif
   walk_pairs_generic<Rot>(kernel, tp, tid, my, out);
 }
