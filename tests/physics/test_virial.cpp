@@ -172,4 +172,28 @@ TEST(Virial, EqualsForceAcrossPlanesOfAStaticPeriodicPacking) { check_cell(0.0);
 
 TEST(Virial, EqualsForceAcrossPlanesWithAdhesiveContacts) { check_cell(2e-4); }
 
+// A scene that does not record the pair forces (crushing) gets the same trajectory bit for
+// bit; asking it for the virial is an error, not a stale answer; recording turned on again
+// gives the recording System's virial after the next pass.
+TEST(Virial, UnrecordedPairForcesChangeNoTrajectoryAndAreAnError) {
+  auto a = compressed_cell(300, 0.68, 2e-4, 7);
+  auto b = compressed_cell(300, 0.68, 2e-4, 7);
+  b.sys.set_record_pair_forces(false);
+  const double V = a.L * a.L * a.L;
+  a.sys.run(200);
+  b.sys.run(200);
+  for (std::size_t i = 0; i < a.sys.particles().size(); ++i) {
+    ASSERT_EQ(a.sys.particles().x[i], b.sys.particles().x[i]) << "particle " << i;
+    ASSERT_EQ(a.sys.particles().f[i], b.sys.particles().f[i]) << "particle " << i;
+  }
+  EXPECT_THROW(b.sys.virial_stress(V), std::logic_error);
+  b.sys.set_record_pair_forces(true);
+  EXPECT_THROW(b.sys.virial_stress(V), std::logic_error);  // nothing recorded yet
+  a.sys.step();
+  b.sys.step();
+  const Eigen::Matrix3d sa = a.sys.virial_stress(V), sb = b.sys.virial_stress(V);
+  EXPECT_GT(sa.trace(), 0.0);
+  EXPECT_EQ(sa, sb);
+}
+
 }  // namespace

@@ -242,6 +242,9 @@ void System::restore_state(std::span<const std::uint8_t> bytes) {
       }
     if (t != touching_force.size()) r.fail("more pair forces than touching pairs");
   }
+  // (the saved forces are the saving System's: current if it recorded them, as a System
+  // built the same way does)
+  s.pair_forces_current = s.record_pair_forces;
   if ((r.get<std::uint8_t>() != 0) != s.history.bonds) r.fail("pair history saved with another bond setting");
   s.history.for_each_field([&](auto field) { sized(s.history.*field, npairs, "pair history"); });
 

@@ -295,7 +295,8 @@ template <bool Rot>
 struct PairSlots {
   Vec3* Fp;        // per particle: force and torque sums
   Vec3* Tp;
-  Vec3* pair_F;    // per pair: force on i (every pair in contact: virial_stress())
+  Vec3* pair_F;    // per pair: force on i (every pair in contact: virial_stress()); null
+                   // when not recorded (set_record_pair_forces)
   // Boundary pairs: their slots (ThreadPartition::slot), in the order their j's owner reads
   // them. The force on i and minus the torque on j, +0 when not touching: j's owner
   // subtracts both, and x - (+0) is x bit for bit (-0 included), the same as skipping.
@@ -309,7 +310,7 @@ struct PairSlots {
 template <bool Rot>
 [[gnu::always_inline]] inline void add_pair(const PairSlots& out, std::size_t k, std::uint32_t i, std::uint32_t j,
                                             bool boundary, const Vec3& Fi, const Vec3& Ti, const Vec3& Tj) {
-  out.pair_F[k] = Fi;
+  if (out.pair_F) out.pair_F[k] = Fi;
   out.Fp[i] += Fi;
   if constexpr (Rot) out.Tp[i] += Ti;
   if (boundary) [[unlikely]] {
@@ -694,7 +695,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
           pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
           Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), history.view(), h_dt,
           {strain_rate[0], strain_rate[1], strain_rate[2]}, strain_rate != Vec3::Zero()};
-      const PairSlots slots{p.f.data(), p.t.data(), pairs.force_on_i.data(), tp.slot.data(),
+      const PairSlots slots{p.f.data(), p.t.data(), record_pair_forces ? pairs.force_on_i.data() : nullptr, tp.slot.data(),
                             partition.received_F.data(), partition.received_T.data()};
       walk_pairs<Rot>(isa, compute, tp, tid, my, slots);
       if (nth > 1) walked[std::size_t(tid)].set();  // (on one thread nobody waits)
@@ -714,6 +715,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     share(omp_get_thread_num());
   }
   if (error) std::rethrow_exception(error);
+  pair_forces_current = record_pair_forces;
 
   // Serial, in a fixed order: guards, breaks (in pair order), platen totals, escapes.
   Worst w;

@@ -113,6 +113,8 @@ struct System::Impl {
   long long rebuilds = 0;
   double max_overlap = 0.0;         // largest overlap / smaller radius of the last force pass
   bool need_build = true;
+  bool record_pair_forces = true;   // set_record_pair_forces
+  bool pair_forces_current = true;  // pairs.force_on_i holds the last pass's forces
 
   std::vector<Platen> platens;
   std::vector<PlatenContacts> platen_contacts;  // aligned with platens

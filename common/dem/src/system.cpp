@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
 #include <omp.h>
 #include "impl.hpp"
 
@@ -294,8 +295,16 @@ std::vector<PairView> System::interacting_pairs() const {
   return out;
 }
 
+void System::set_record_pair_forces(bool on) {
+  impl_->record_pair_forces = on;
+  if (!on) impl_->pair_forces_current = false;
+}
+
 Eigen::Matrix3d System::virial_stress(double volume) const {
   const auto& s = *impl_;
+  if (!s.pair_forces_current)
+    throw std::logic_error("virial_stress: the pair forces of the last step were not recorded "
+                           "(set_record_pair_forces(false), or no force pass since it was turned on)");
   Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
   for (std::size_t k = 0; k < s.pairs.size(); ++k) {
     if (!s.pairs.touching[k]) continue;

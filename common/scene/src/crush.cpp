@@ -39,6 +39,7 @@ dem::System make_crush_system(const CrushSpec& spec, const Sample& s, CrushSetup
   // (they can no longer touch the sample or the platens); a fast escape is a blow-up.
   guards.freeze_escaped = true;
   dem::System sys(std::move(parts), dom, engine_material(spec.material, num.damping), ph, num.skin * d_mean, guards);
+  sys.set_record_pair_forces(false);  // a crush never asks for the virial stress
   double z_lo = 0.0, z_hi = 0.0;
   for (std::size_t i = 0; i < N; ++i) {
     z_lo = std::min(z_lo, s.x[i].z() - s.r[i]);

@@ -171,8 +171,14 @@ class System {
   double time() const;
   Energies energies() const;
   // Virial (contact) stress of the pair forces, compression positive:
-  // sigma = -(1/V) sum over pairs of r_ij (x) f_i, with r_ij from i to j.
+  // sigma = -(1/V) sum over pairs of r_ij (x) f_i, with r_ij from i to j. Throws
+  // std::logic_error if the last force pass did not record the pair forces.
   Eigen::Matrix3d virial_stress(double volume) const;
+  // Whether force passes store each touching pair's force for virial_stress() (default on).
+  // A scene that never asks for the virial (crushing) turns it off and saves a 24-byte
+  // store per contact and step (3.5 % of a step, docs/BENCHMARKS.md). Turned on again, the
+  // forces are there after the next force pass. No effect on the trajectory.
+  void set_record_pair_forces(bool on);
   std::vector<int> coordination() const;          // contacts (touching or bonded) per particle
   std::vector<PairView> interacting_pairs() const;
   const std::vector<BreakEvent>& break_log() const;
