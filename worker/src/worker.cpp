@@ -6,6 +6,8 @@
 #include <malloc.h>
 #include <random>
 #include <spdlog/spdlog.h>
+#include <stdexcept>
+#include <sys/eventfd.h>
 #include <unistd.h>
 #include "powdem/io/replica.hpp"
 #include "powdem/io/cost_estimate.hpp"
@@ -147,11 +149,14 @@ Worker::Worker(WorkerOptions options) : options_(std::move(options)), host_(host
     std::random_device rd;
     options_.name = host_ + ":" + std::to_string(::getpid()) + ":" + std::to_string(rd() % 10000);
   }
+  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);  // (closed across replace_process's execv)
+  if (wake_fd_ < 0) throw std::runtime_error(std::string("eventfd: ") + std::strerror(errno));
 }
 
 Worker::~Worker() {
   cancel_ = true;
   if (compute_.joinable()) compute_.join();
+  if (wake_fd_ >= 0) ::close(wake_fd_);
 }
 
 json Worker::hello() const {
@@ -214,9 +219,17 @@ void Worker::start(const proto::Envelope& work) {
       f.replica = work.body.value("replica", 0LL);
       f.body = {{"replica", f.replica}, {"kind", "spec"}, {"error", std::string("bad WORK message: ") + e.what()}};
     }
-    std::lock_guard lock(mutex_);
-    finished_ = std::move(f);
+    {
+      std::lock_guard lock(mutex_);
+      finished_ = std::move(f);
+    }
+    wake();
   });
+}
+
+void Worker::wake() const {
+  const std::uint64_t one = 1;
+  [[maybe_unused]] const ssize_t n = ::write(wake_fd_, &one, sizeof one);  // (a full counter: already awake)
 }
 
 void Worker::collect(bool stopping) {
@@ -404,7 +417,7 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
     // No message stops the worker: a malformed one is logged and dropped (docs/SERVICE.md).
     std::optional<proto::Envelope> e;
     try {
-      e = proto::receive(*socket_, 100);
+      e = proto::receive(*socket_, 100, wake_fd_);
     } catch (const proto::ProtocolError& err) {
       spdlog::warn("dropped a malformed message: {}", err.what());
     }

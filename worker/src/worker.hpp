@@ -88,6 +88,10 @@ class Worker {
   std::atomic<long long> steps_{0};
   long long replica_ = 0, job_ = 0;
   std::mutex mutex_;
+  // An eventfd the compute thread writes to when it has finished, so that the network
+  // thread's poll returns at once (not at its next 100 ms timeout: ~5 % of a 1 s replica).
+  int wake_fd_ = -1;
+  void wake() const;
   std::optional<Finished> finished_;  // guarded by mutex_
   std::optional<OutgoingCheckpoint> checkpoint_;  // guarded by mutex_
   long long checkpoints_replaced_ = 0;            // guarded by mutex_: newer ones came before it was sent

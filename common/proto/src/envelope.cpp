@@ -3,6 +3,8 @@
 #include <array>
 #include <charconv>
 #include <limits>
+#include <cstdint>
+#include <unistd.h>
 #include <zmq_addon.hpp>
 
 namespace powdem::proto {
@@ -194,16 +196,22 @@ bool try_send(zmq::socket_t& socket, const Envelope& envelope) { return send_pre
 
 Envelope receive(zmq::socket_t& socket) { return decode(receive_frames(socket)); }
 
-std::optional<Envelope> receive(zmq::socket_t& socket, long timeout_ms) {
-  zmq::pollitem_t items[] = {{socket.handle(), 0, ZMQ_POLLIN, 0}};
+std::optional<Envelope> receive(zmq::socket_t& socket, long timeout_ms) { return receive(socket, timeout_ms, -1); }
+
+std::optional<Envelope> receive(zmq::socket_t& socket, long timeout_ms, int wake_fd) {
+  zmq::pollitem_t items[] = {{socket.handle(), 0, ZMQ_POLLIN, 0}, {nullptr, wake_fd, ZMQ_POLLIN, 0}};
   try {
-    zmq::poll(items, 1, std::chrono::milliseconds(timeout_ms));
+    zmq::poll(items, wake_fd >= 0 ? 2 : 1, std::chrono::milliseconds(timeout_ms));
   } catch (const zmq::error_t& e) {
     if (e.num() == EINTR) return std::nullopt;  // a signal: the caller checks its flags
     throw;
   }
-  if (!(items[0].revents & ZMQ_POLLIN)) return std::nullopt;
-  return receive(socket);
+  if (items[0].revents & ZMQ_POLLIN) return receive(socket);
+  if (wake_fd >= 0 && (items[1].revents & ZMQ_POLLIN)) {
+    std::uint64_t count = 0;
+    [[maybe_unused]] const ssize_t n = ::read(wake_fd, &count, sizeof count);  // (non-blocking: drains it)
+  }
+  return std::nullopt;
 }
 
 void send_to(zmq::socket_t& router, const std::string& peer, const Envelope& envelope) {

@@ -74,6 +74,9 @@ bool try_send(zmq::socket_t& socket, const Envelope& envelope);
 Envelope receive(zmq::socket_t& socket);
 // Waits up to timeout_ms for a message; std::nullopt on timeout or when a signal interrupts.
 std::optional<Envelope> receive(zmq::socket_t& socket, long timeout_ms);
+// The same, but also returns std::nullopt as soon as the file descriptor wake_fd (an
+// eventfd another thread writes to) is readable, after draining it.
+std::optional<Envelope> receive(zmq::socket_t& socket, long timeout_ms, int wake_fd);
 
 // ROUTER side.
 void send_to(zmq::socket_t& router, const std::string& peer, const Envelope& envelope);
