@@ -199,6 +199,7 @@ TEST(Determinism, SameBitsWithEveryInstructionSet) {
       {"agglomerate, two threads", [] { return run_with_threads(2, dem::Physics{true, true, false, true}); }},
       {"aggregate", [] { return run_with_threads(1, dem::Physics{true, true, true, true}); }},
       {"repulsive, no rotation", [] { return run_with_threads(1, dem::Physics{false, true, false, false}); }},
+      {"Hertz only", [] { return run_with_threads(1, dem::Physics{false, false, false, false}); }},
       {"periodic cell under strain", run_periodic_cell}};
   for (const auto& c : cases) {
     dem::set_kernel_isa(dem::KernelIsa::Generic);
