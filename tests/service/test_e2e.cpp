@@ -130,6 +130,10 @@ TEST(EndToEnd, CancelStopsTheComputingWorker) {
   json long_job = spec(2);
   long_job["crush"]["numerics"]["stop_at_strength"] = false;
   long_job["crush"]["strain_max"] = 0.3;
+  // Loaded 10x slower than the default, so that the replica is still computing when the
+  // cancel comes, however fast the engine is (at the default rate it finished within the
+  // 0.5 s below once the contact kernel ran AVX2).
+  long_job["crush"]["numerics"]["loading_rate"] = 2e-6;
   const long long job = pool.submit(long_job);
   ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='running'", 1, 60)) << pool.logs();
   std::this_thread::sleep_for(std::chrono::milliseconds(500));

@@ -205,9 +205,12 @@ void Worker::start(const proto::Envelope& work) {
   // sends them); a newer checkpoint replaces one not sent yet.
   plan.write = [this, replica = replica_, job = job_, attempt = attempt_](std::vector<std::uint8_t> bytes,
                                                                            const io::CheckpointSummary& summary) {
-    std::lock_guard lock(mutex_);
-    if (checkpoint_) ++checkpoints_replaced_;
-    checkpoint_ = OutgoingCheckpoint{replica, job, attempt, std::move(bytes), summary, Steady::now()};
+    {
+      std::lock_guard lock(mutex_);
+      if (checkpoint_) ++checkpoints_replaced_;
+      checkpoint_ = OutgoingCheckpoint{replica, job, attempt, std::move(bytes), summary, Steady::now()};
+    }
+    wake();
   };
   // The thread's copy of WORK without its bytes frame (plan.resume holds them).
   compute_ = std::thread([this, work = proto::Envelope(work.command, work.job, work.body),

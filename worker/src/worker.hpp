@@ -88,8 +88,9 @@ class Worker {
   std::atomic<long long> steps_{0};
   long long replica_ = 0, job_ = 0;
   std::mutex mutex_;
-  // An eventfd the compute thread writes to when it has finished, so that the network
-  // thread's poll returns at once (not at its next 100 ms timeout: ~5 % of a 1 s replica).
+  // An eventfd the compute thread writes to when it has finished or taken a checkpoint, so
+  // that the network thread's poll returns at once (not at its next 100 ms timeout: ~5 % of
+  // a 1 s replica).
   int wake_fd_ = -1;
   void wake() const;
   std::optional<Finished> finished_;  // guarded by mutex_
