@@ -1,11 +1,34 @@
 #pragma once
-// A small compressed cluster between two platens (jittered lattice, slight overlaps), for
-// invariance and stability tests.
+// A small compressed cluster between two platens (jittered lattice, slight overlaps) and a
+// random periodic gas, for invariance, stability and checkpoint tests.
 #include <cstdint>
 #include <random>
+#include <vector>
 #include "pair_fixture.hpp"
 
 namespace powdem::test {
+
+// n spheres of radius R (1 +- 5 %) at uniformly random positions in the periodic cube
+// [0, L)^3, drawn from mt19937_64(seed) (per sphere: x, y, z, then its radius). A gas: the
+// first overlaps are large, so its Systems need a lenient overlap guard.
+struct PeriodicGas {
+  std::vector<Vec3> x;
+  std::vector<double> r;
+  dem::Domain domain;
+};
+inline PeriodicGas periodic_gas(int n, double L, double R, std::uint64_t seed) {
+  std::mt19937_64 gen(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  PeriodicGas g;
+  for (int i = 0; i < n; ++i) {
+    g.x.emplace_back(u(gen) * L, u(gen) * L, u(gen) * L);
+    g.r.push_back(R * (1.0 + 0.1 * (u(gen) - 0.5)));
+  }
+  g.domain.lo = Vec3::Zero();
+  g.domain.hi = Vec3::Constant(L);
+  g.domain.periodic = {true, true, true};
+  return g;
+}
 
 inline dem::System cluster(int n_side, dem::Physics ph, double R = 50e-9, std::uint64_t seed = 7,
                            double spacing = 1.98, double platen_speed = 0.5, bool with_platens = true) {

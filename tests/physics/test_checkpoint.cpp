@@ -99,20 +99,8 @@ TEST(Checkpoint, SavingDoesNotPerturbTheRun) {
 // A periodic cell under imposed strain (set_box every step, strain rate set, rebuilds with
 // the mapped build positions): the restored System follows the same path.
 TEST(Checkpoint, PeriodicCellUnderStrain) {
-  std::mt19937_64 gen(5);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const int n = 200;
   const double L0 = 1.2e-6, R = 50e-9;
-  std::vector<Vec3> x;
-  std::vector<double> r;
-  for (int i = 0; i < n; ++i) {
-    x.emplace_back(u(gen) * L0, u(gen) * L0, u(gen) * L0);
-    r.push_back(R * (1.0 + 0.1 * (u(gen) - 0.5)));
-  }
-  dem::Domain dom;
-  dom.lo = Vec3::Zero();
-  dom.hi = Vec3::Constant(L0);
-  dom.periodic = {true, true, true};
+  const auto [x, r, dom] = test::periodic_gas(200, L0, R, 5);
   dem::Guards g;
   g.max_overlap = 1e9;
   auto make = [&] {

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <functional>
-#include <random>
 #include <omp.h>
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -149,20 +148,8 @@ namespace {
 // A periodic cell of adhesive frictional spheres squeezed along z by the affine velocity
 // field (the compaction scene's kinematics: the batched contact loop's affine version).
 Snapshot run_periodic_cell() {
-  std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  const int n = 400;
   const double R = 50e-9, L = 1.3e-6;
-  std::vector<Vec3> x;
-  std::vector<double> r;
-  for (int i = 0; i < n; ++i) {
-    x.emplace_back(u(rng) * L, u(rng) * L, u(rng) * L);
-    r.push_back(R * (1.0 + 0.1 * (u(rng) - 0.5)));
-  }
-  dem::Domain dom;
-  dom.lo = Vec3::Zero();
-  dom.hi = Vec3::Constant(L);
-  dom.periodic = {true, true, true};
+  const auto [x, r, dom] = test::periodic_gas(400, L, R, 5);
   auto m = test::material(true);
   m.damping = 0.05;
   dem::Guards guards;
@@ -225,8 +212,10 @@ TEST(Determinism, KernelIsaNamesAndChoice) {
   EXPECT_STREQ(dem::kernel_isa_name(dem::KernelIsa::Avx2), "avx2");
   EXPECT_TRUE(dem::kernel_isa_supported(dem::KernelIsa::Generic));
   // Without POWDEM_ISA the best the CPU has is chosen.
-  if (!std::getenv("POWDEM_ISA") && dem::kernel_isa_supported(dem::KernelIsa::Avx2))
+  if (!std::getenv("POWDEM_ISA") && dem::kernel_isa_supported(dem::KernelIsa::Avx2)) {
     EXPECT_EQ(dem::kernel_isa(), dem::KernelIsa::Avx2);
-  if (!dem::kernel_isa_supported(dem::KernelIsa::Avx2))
+  }
+  if (!dem::kernel_isa_supported(dem::KernelIsa::Avx2)) {
     EXPECT_THROW(dem::set_kernel_isa(dem::KernelIsa::Avx2), std::invalid_argument);
+  }
 }
