@@ -312,7 +312,7 @@ struct PairSlots {
 // is sorted by i, so they are one run, and they come before any pair where that particle
 // is j (lower pair indices, later in the walk). Its sum is still its starting zero when the
 // run begins, and adding the run in registers makes the same additions in the same order
-// as adding each term to the array, bit for bit (+4.5 % on the agglomerate: the compiler
+// as adding each term to the array, bit for bit (+5 % on the agglomerate: the compiler
 // must otherwise reload the sum after every store to j's).
 template <bool Rot>
 struct RunSums {
