@@ -67,10 +67,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"auto", "generic", "avx2"}))->capture_default_str();
   CLI11_PARSE(app, argc, argv);
   try {
-    if (isa != "auto") dem::set_kernel_isa(isa == "avx2" ? dem::KernelIsa::Avx2 : dem::KernelIsa::Generic);
-    dem::kernel_isa();
+    if (isa != "auto") dem::set_kernel_isa(dem::kernel_isa_named(isa, "--isa " + isa));
+    isa = dem::kernel_isa_name(dem::kernel_isa());  // (what runs: auto resolved)
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "powdem-bench: --isa %s: %s\n", isa.c_str(), e.what());
+    std::fprintf(stderr, "powdem-bench: %s\n", e.what());
     return 2;
   }
 
@@ -183,11 +183,11 @@ int main(int argc, char** argv) {
                       {"pairs", sys.pair_count()}, {"rebuilds", sys.rebuild_count() - rebuilds0},
                       {"bonds", setup.bonds}, {"breaks", sys.break_log().size()}, {"time_step", setup.time_step},
                       {"contacts", contacts}, {"thread_policy", policy}, {"threads_used", used},
-                      {"background_load", background_load}, {"kernel_isa", dem::kernel_isa_name(dem::kernel_isa())},
+                      {"background_load", background_load}, {"kernel_isa", isa},
                       {"order", sample_file.empty() ? "cut_sample" : file_order ? "file" : "spatial"}};
   if (as_json) std::printf("%s\n", j.dump().c_str());
   else std::printf("%s: %zu particles x %lld steps, %d threads, %s kernel: %.3f s, %.3g particle-steps/s\n",
-                   scene_name.c_str(), n, steps, threads, dem::kernel_isa_name(dem::kernel_isa()), wall,
+                   scene_name.c_str(), n, steps, threads, isa.c_str(), wall,
                    double(n) * double(steps) / wall);
   return 0;
 }

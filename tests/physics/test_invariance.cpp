@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <functional>
+#include <string>
 #include <omp.h>
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -208,9 +209,23 @@ TEST(Determinism, SameBitsWithEveryInstructionSet) {
 }
 
 TEST(Determinism, KernelIsaNamesAndChoice) {
+  // The names POWDEM_ISA takes (docs/MODEL.md) and their round trip.
   EXPECT_STREQ(dem::kernel_isa_name(dem::KernelIsa::Generic), "generic");
   EXPECT_STREQ(dem::kernel_isa_name(dem::KernelIsa::Avx2), "avx2");
   EXPECT_TRUE(dem::kernel_isa_supported(dem::KernelIsa::Generic));
+  EXPECT_EQ(dem::kernel_isa_named("generic", "x"), dem::KernelIsa::Generic);
+  // A bad name is an error naming where it came from and what it was.
+  try {
+    dem::kernel_isa_named("sse9", "POWDEM_ISA=sse9");
+    ADD_FAILURE() << "an unknown instruction set was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("POWDEM_ISA=sse9: unknown instruction set"), std::string::npos) << e.what();
+  }
+  if (dem::kernel_isa_supported(dem::KernelIsa::Avx2)) {
+    EXPECT_EQ(dem::kernel_isa_named("avx2", "x"), dem::KernelIsa::Avx2);
+  } else {
+    EXPECT_THROW(dem::kernel_isa_named("avx2", "x"), std::invalid_argument);
+  }
   // Without POWDEM_ISA the best the CPU has is chosen.
   if (!std::getenv("POWDEM_ISA") && dem::kernel_isa_supported(dem::KernelIsa::Avx2)) {
     EXPECT_EQ(dem::kernel_isa(), dem::KernelIsa::Avx2);

@@ -502,14 +502,14 @@ template <bool Rot, class Kernel>
 }
 #endif
 template <bool Rot, class Kernel>
-inline void walk_pairs(Isa isa, const Kernel& kernel, const ThreadPartition& tp, int tid, ThreadResults& my,
+inline void walk_pairs(KernelIsa isa, const Kernel& kernel, const ThreadPartition& tp, int tid, ThreadResults& my,
                        const PairSlots& out) {
 #if POWDEM_HAVE_AVX2_KERNELS
   // (Bonded kernels: the scalar bridge loop ran 3 % slower compiled for AVX2, and a batched
   // bridge loop vectorised by the compiler 10-25 % slower than the scalar one with either
   // instruction set (docs/BENCHMARKS.md, issue 12 session 9): the baseline code for them.)
   if constexpr (!Kernel::bonds)
-    if (isa == Isa::Avx2) return walk_pairs_avx2<Rot>(kernel, tp, tid, my, out);
+    if (isa == KernelIsa::Avx2) return walk_pairs_avx2<Rot>(kernel, tp, tid, my, out);
 #endif
   walk_pairs_generic<Rot>(kernel, tp, tid, my, out);
 }
@@ -667,7 +667,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   Particles& p = particles;
   if (platens.size() > ThreadResults::kMaxPlatens) throw std::logic_error("too many platens");
   const double h_dt = history_dt;
-  const Isa isa = kernel_isa();
+  const KernelIsa isa = kernel_isa();
   const ParticleFinish finish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
                               physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
                               stepping, guards.check_domain, guards.freeze_escaped,

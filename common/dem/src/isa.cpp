@@ -2,8 +2,6 @@
 // unless POWDEM_ISA or set_kernel_isa says otherwise.
 #include <atomic>
 #include <cstdlib>
-#include <cstring>
-#include <mutex>
 #include <stdexcept>
 #include <string>
 #include "isa.hpp"
@@ -12,21 +10,17 @@ namespace powdem::dem {
 
 namespace {
 std::atomic<int> chosen{-1};  // -1: not chosen yet
-std::mutex choosing;
+}  // namespace
 
-KernelIsa from_environment() {
-  const char* env = std::getenv("POWDEM_ISA");
-  if (!env || !*env) return kernel_isa_supported(KernelIsa::Avx2) ? KernelIsa::Avx2 : KernelIsa::Generic;
+KernelIsa kernel_isa_named(const std::string& name, const std::string& what) {
   for (const KernelIsa isa : {KernelIsa::Generic, KernelIsa::Avx2}) {
-    if (std::strcmp(env, kernel_isa_name(isa)) != 0) continue;
+    if (name != kernel_isa_name(isa)) continue;
     if (!kernel_isa_supported(isa))
-      throw std::invalid_argument(std::string("POWDEM_ISA=") + env + ": this CPU or build has no " + env +
-                                  " kernel (use generic)");
+      throw std::invalid_argument(what + ": this CPU or build has no " + name + " kernel (use generic)");
     return isa;
   }
-  throw std::invalid_argument(std::string("POWDEM_ISA=") + env + ": unknown instruction set (generic or avx2)");
+  throw std::invalid_argument(what + ": unknown instruction set (generic or avx2)");
 }
-}  // namespace
 
 const char* kernel_isa_name(KernelIsa isa) { return isa == KernelIsa::Avx2 ? "avx2" : "generic"; }
 
@@ -41,15 +35,14 @@ bool kernel_isa_supported(KernelIsa isa) {
 
 KernelIsa kernel_isa() {
   int v = chosen.load(std::memory_order_relaxed);
-  if (v < 0) {
-    const std::lock_guard<std::mutex> lock(choosing);
-    v = chosen.load(std::memory_order_relaxed);
-    if (v < 0) {
-      v = int(from_environment());
-      chosen.store(v, std::memory_order_relaxed);
-    }
-  }
-  return KernelIsa(v);
+  if (v >= 0) return KernelIsa(v);
+  // The first call: from the environment (every racing caller gets the same answer, and a
+  // choice set_kernel_isa made meanwhile is kept).
+  const char* env = std::getenv("POWDEM_ISA");
+  const KernelIsa best = kernel_isa_supported(KernelIsa::Avx2) ? KernelIsa::Avx2 : KernelIsa::Generic;
+  const KernelIsa mine = env && *env ? kernel_isa_named(env, std::string("POWDEM_ISA=") + env) : best;
+  chosen.compare_exchange_strong(v, int(mine), std::memory_order_relaxed);
+  return KernelIsa(chosen.load(std::memory_order_relaxed));
 }
 
 void set_kernel_isa(KernelIsa isa) {

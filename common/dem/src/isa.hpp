@@ -10,7 +10,3 @@
 #else
 #define POWDEM_HAVE_AVX2_KERNELS 0
 #endif
-
-namespace powdem::dem {
-using Isa = KernelIsa;
-}  // namespace powdem::dem

@@ -2,8 +2,8 @@
 #include "powdem/io/json_text.hpp"
 #include <array>
 #include <charconv>
-#include <limits>
 #include <cstdint>
+#include <limits>
 #include <unistd.h>
 #include <zmq_addon.hpp>
 

@@ -5,6 +5,7 @@
 #include <functional>
 #include <memory>
 #include <span>
+#include <string>
 #include <vector>
 #include "powdem/dem/contact_laws.hpp"
 #include "powdem/dem/domain.hpp"
@@ -93,6 +94,9 @@ enum class KernelIsa { Generic, Avx2 };
 KernelIsa kernel_isa();
 const char* kernel_isa_name(KernelIsa isa);   // "generic", "avx2"
 bool kernel_isa_supported(KernelIsa isa);     // compiled in and the CPU has it
+// The instruction set of that name (as POWDEM_ISA spells it); throws std::invalid_argument,
+// naming `what` (e.g. "POWDEM_ISA=x"), for an unknown name or one this CPU or build lacks.
+KernelIsa kernel_isa_named(const std::string& name, const std::string& what);
 // Process-wide, for all Systems (tests and benchmarks compare the two); throws
 // std::invalid_argument if not supported.
 void set_kernel_isa(KernelIsa isa);
