@@ -148,7 +148,8 @@ TEST(Determinism, BitwiseIdenticalWithOneAndTwoThreads) {
 namespace {
 // A periodic cell of adhesive frictional spheres squeezed along z by the affine velocity
 // field (the compaction scene's kinematics: the batched contact loop's affine version).
-Snapshot run_periodic_cell() {
+Snapshot run_periodic_cell(int threads = 2) {
+  omp_set_num_threads(threads);
   const double R = 50e-9, L = 1.3e-6;
   const auto [x, r, dom] = test::periodic_gas(400, L, R, 5);
   auto m = test::material(true);
@@ -166,9 +167,26 @@ Snapshot run_periodic_cell() {
     s.set_box(Vec3::Zero(), Vec3(L, L, Lz));
     s.step();
   }
+  omp_set_num_threads(2);
   return {s.particles().x, s.particles().f, s.particles().w, s.break_log().size()};
 }
 }  // namespace
+
+// The pairs across a cut between two threads' ranges read their j from its ghost copy
+// (forces.cpp); in a periodic cell some of them are pairs across the cell's faces too
+// (minimum image of the ghost's position).
+TEST(Determinism, PeriodicCellBitwiseIdenticalWithOneTwoAndThreeThreads) {
+  const Snapshot a = run_periodic_cell(1);
+  for (int threads : {2, 3}) {
+    const Snapshot b = run_periodic_cell(threads);
+    ASSERT_EQ(a.x.size(), b.x.size());
+    for (std::size_t i = 0; i < a.x.size(); ++i) {
+      ASSERT_EQ(a.x[i], b.x[i]) << "particle " << i << " threads " << threads;
+      ASSERT_EQ(a.f[i], b.f[i]) << "particle " << i << " threads " << threads;
+      ASSERT_EQ(a.w[i], b.w[i]) << "particle " << i << " threads " << threads;
+    }
+  }
+}
 
 // The force kernel runs the baseline (SSE2) or the AVX2 code, chosen from the CPU
 // (KernelIsa): every lane does the same IEEE operations in the same order, so a replica
@@ -188,7 +206,7 @@ TEST(Determinism, SameBitsWithEveryInstructionSet) {
       {"aggregate", [] { return run_with_threads(1, dem::Physics{true, true, true, true}); }},
       {"repulsive, no rotation", [] { return run_with_threads(1, dem::Physics{false, true, false, false}); }},
       {"Hertz only", [] { return run_with_threads(1, dem::Physics{false, false, false, false}); }},
-      {"periodic cell under strain", run_periodic_cell}};
+      {"periodic cell under strain", [] { return run_periodic_cell(); }}};
   for (const auto& c : cases) {
     dem::set_kernel_isa(dem::KernelIsa::Generic);
     const Snapshot a = c.run();

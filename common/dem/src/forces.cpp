@@ -17,11 +17,15 @@
 // particle: platen contacts, second kick and guards.
 //
 // Every pair is computed by the thread that owns its i, which also owns the pair's history
-// and result slots: a step moves across cores only the positions and velocities of the
-// particles on either side of a cut and the boundary pairs' slots (issue 12: computing the
-// boundary pairs on any thread, in a phase before the walk, wrote cache lines of the
-// owner's pair arrays from the other core, and two threads spent ~25 % more per contact
-// than one; docs/BENCHMARKS.md).
+// and result slots; a boundary pair reads its j's position, velocity and spin from a ghost
+// copy that j's owner writes after the first kick (ThreadPartition). A step thus moves
+// across cores only the ghosts and the boundary pairs' slots, compact arrays, and no line
+// of a range's particle or pair arrays (issue 12: computing the boundary pairs on any
+// thread, in a phase before the walk, wrote cache lines of the owner's pair arrays from the
+// other core, and two threads spent ~25 % more per contact than one; reading j's data in
+// place pulled the owner's particle lines, with their neighbours, to the other core, and
+// the owner's kick and second kick of particles near the cut then ran at half speed;
+// docs/BENCHMARKS.md).
 #include <algorithm>
 #include <cmath>
 #include <exception>
@@ -66,6 +70,12 @@ struct alignas(64) ThreadResults {  // (a cache line of its own per thread)
 // contact, ~265 per particle for the kicks, drift, platens and guards).
 namespace {
 constexpr double kFarPairCost = 1.0, kContactCost = 16.0, kBridgeCost = 24.0, kParticleCost = 10.0;
+// What crosses cores, beyond the arithmetic: a boundary pair (its j's ghost read, its slot
+// written on the other core) and a receiver (its ghost written, its slots read). Measured
+// with two threads on the shared agglomerate (docs/BENCHMARKS.md, issue 12 session 10): a
+// boundary pair cost its walk ~45 ns more than a pair within the range, ~40 of these units
+// there; 40 and 20 balanced the two threads best of 0-80 (+5 %), on the aggregate too.
+constexpr double kBoundaryPairCost = 40.0, kReceiverCost = 20.0;
 }  // namespace
 
 // Thread t owns the particles [b_t, b_t+1) and the pairs whose i is one of them; its work is
@@ -104,13 +114,33 @@ void System::Impl::partition_threads(int threads) {
       total += c;
     }
     // Cut t where the running work first reaches t / threads of the total.
-    double acc = 0.0;
-    std::size_t q = 0;
-    for (int t = 1; t < threads; ++t) {
-      const double target = total * double(t) / double(threads);
-      while (q < N && acc + 0.5 * work[q] < target) acc += work[q++];
-      tp.particle_begin[std::size_t(t)] = std::uint32_t(q);
+    const auto cut = [&] {
+      double acc = 0.0;
+      std::size_t q = 0;
+      for (int t = 1; t < threads; ++t) {
+        const double target = total * double(t) / double(threads);
+        while (q < N && acc + 0.5 * work[q] < target) acc += work[q++];
+        tp.particle_begin[std::size_t(t)] = std::uint32_t(q);
+      }
+    };
+    cut();
+    // Then again with the cost of the pairs across these cuts (on their i) and of the
+    // particles receiving them (the ghost copy, the slots read): lines that cross cores.
+    std::vector<std::uint8_t> receives(N, 0);
+    std::size_t t = 0;
+    for (std::size_t k = 0; k < np; ++k) {
+      const std::uint32_t i = pairs.i[k], j = pairs.j[k];
+      while (i >= tp.particle_begin[t + 1]) ++t;
+      if (j < tp.particle_begin[t + 1]) continue;
+      work[i] += kBoundaryPairCost;
+      total += kBoundaryPairCost;
+      if (!receives[j]) {
+        receives[j] = 1;
+        work[j] += kReceiverCost;
+        total += kReceiverCost;
+      }
     }
+    cut();
   }
   for (int t = 1; t < threads; ++t)
     tp.pair_begin[std::size_t(t)] = std::size_t(
@@ -141,6 +171,20 @@ void System::Impl::partition_threads(int threads) {
       if (tp.in_start[q] != tp.in_start[q + 1]) tp.receivers.push_back(q);
   }
   tp.receiver_begin[std::size_t(threads)] = tp.receivers.size();
+  const std::size_t nr = tp.receivers.size();
+  tp.ghost_x.assign(nr, Vec3::Zero());
+  tp.ghost_v.assign(nr, Vec3::Zero());
+  tp.ghost_w.assign(nr, Vec3::Zero());
+  tp.ghost_r.resize(nr);
+  tp.ghost_of.assign(np, 0);
+  {
+    std::vector<std::uint32_t> ghost(N, 0);
+    for (std::size_t g = 0; g < nr; ++g) {
+      ghost[tp.receivers[g]] = std::uint32_t(g);
+      tp.ghost_r[g] = particles.r[tp.receivers[g]];
+    }
+    for (std::uint32_t k : boundary) tp.ghost_of[k] = ghost[pairs.j[k]];
+  }
   tp.valid = true;
 }
 
@@ -166,6 +210,12 @@ struct PairKernel {
   const double* __restrict inv_R_star;
   const double* __restrict bridge_damping;
   std::uint8_t* __restrict touching;
+  // boundary pairs' j: its ghost (ThreadPartition)
+  const Vec3* __restrict GX;
+  const Vec3* __restrict GV;
+  const Vec3* __restrict GW;
+  const double* __restrict GR;
+  const std::uint32_t* __restrict ghost_of;
   PairHistory::View history;
   double h_dt;
   double strain_rate[3];   // periodic cells: the affine field's gradient (diagonal; plain
@@ -221,18 +271,23 @@ struct PairKernel {
     }
   }
 
-  // Separation of pair (i, j), minimum image in periodic cells.
-  [[gnu::always_inline]] Vec3 separation(std::uint32_t i, std::uint32_t j) const {
-    return Per ? domain->separation(X[i], X[j]) : Vec3(X[j] - X[i]);
+  // Separation of i from a position xj, minimum image in periodic cells.
+  [[gnu::always_inline]] Vec3 separation(std::uint32_t i, const Vec3& xj) const {
+    return Per ? domain->separation(X[i], xj) : Vec3(xj - X[i]);
   }
 
   // Pair k = (i, j): its result (force on i, torques on i and j) and history; false if
-  // not touching.
-  [[gnu::always_inline]] bool operator()(std::size_t k, std::uint32_t i, std::uint32_t j, ThreadResults& my, Vec3& Fi,
-                                         Vec3& Ti, Vec3& Tj) const {
-    const Vec3 dx = separation(i, j);
+  // not touching. boundary: j's data are its ghost's.
+  [[gnu::always_inline]] bool operator()(std::size_t k, std::uint32_t i, std::uint32_t j, bool boundary, ThreadResults& my,
+                                         Vec3& Fi, Vec3& Ti, Vec3& Tj) const {
+    const std::uint32_t jj = boundary ? ghost_of[k] : j;
+    const Vec3* const Xj = boundary ? GX : X;
+    const Vec3* const Vj = boundary ? GV : V;
+    const Vec3* const Wj = boundary ? GW : W;
+    const double* const Rj = boundary ? GR : Rad;
+    const Vec3 dx = separation(i, Xj[jj]);
     const double d2 = dx.squaredNorm();
-    const double ri = Rad[i], rj = Rad[j], rsum = ri + rj;
+    const double ri = Rad[i], rj = Rj[jj], rsum = ri + rj;
     BridgeState state = BridgeState::None;
     if constexpr (Bond) state = history.bridge[k];
     // Pairs not in contact leave their force slots stale: the sums skip them.
@@ -242,8 +297,8 @@ struct PairKernel {
       return false;
     }
     const Vec3 zero = Vec3::Zero();
-    const PairKinematics g = kinematics(dx, d2, ri, rj, R_star[k], m_star[k], V[i], V[j], Rot ? W[i] : zero,
-                                        Rot ? W[j] : zero, affine);
+    const PairKinematics g = kinematics(dx, d2, ri, rj, R_star[k], m_star[k], V[i], Vj[jj], Rot ? W[i] : zero,
+                                        Rot ? Wj[jj] : zero, affine);
     // guard: Hertz overlap, or bridge compression from its reference distance
     my.worst.offer((state == BridgeState::None ? g.h : (Bond ? history.ref_distance[k] - g.d : g.h)) / std::min(ri, rj), k);
     if (!Bond || state == BridgeState::None) {
@@ -366,7 +421,7 @@ template <bool Rot>
 // The vectoriser needs: no `omp simd` (it privatises Eigen temporaries into arrays and
 // gives up), gathers through double pointers (not through Vec3 references), 64-bit
 // indices, and -fno-trapping-math (to if-convert the laws' branches).
-template <bool Rot, bool Fric, class Kernel>
+template <bool Rot, bool Fric, bool Boundary, class Kernel>
 [[gnu::always_inline]] inline void walk_batched(const Kernel& compute, std::size_t kb, std::size_t ke,
                                                 const std::uint8_t* is_boundary, ThreadResults& my,
                                                 const PairSlots& out) {
@@ -377,46 +432,54 @@ template <bool Rot, bool Fric, class Kernel>
   const double* __restrict const Vd = reinterpret_cast<const double*>(compute.V);
   const double* __restrict const Wd = reinterpret_cast<const double*>(compute.W);
   const double* __restrict const Sd = reinterpret_cast<const double*>(spring);
-  // Per contact of the chunk, in descending pair order: its pair and ends, separation,
-  // results (structure of arrays).
+  const double* __restrict const GVd = reinterpret_cast<const double*>(compute.GV);
+  const double* __restrict const GWd = reinterpret_cast<const double*>(compute.GW);
+  // Per contact of the chunk: its pair and ends, separation, results (structure of
+  // arrays). Contacts of pairs within the range from the front, [0, nc), and of boundary
+  // pairs (j: its ghost) from the back, [kChunk - nb, kChunk), both in descending pair
+  // order from their start.
   alignas(64) std::int64_t pair[kChunk], pi[kChunk], pj[kChunk];
   alignas(64) double dxs[3][kChunk], d2s[kChunk];
   alignas(64) double F[3][kChunk], Ti[3][kChunk], Tj[3][kChunk], S[3][kChunk], ratio[kChunk];
   RunSums<Rot> run{out};
   for (std::size_t k1 = ke; k1 > kb;) {
     const std::size_t k0 = k1 - std::min(kChunk, k1 - kb);
-    int nc = 0;
+    int nc = 0, nb = 0;
     for (std::size_t k = k1; k-- > k0;) {
-      const std::uint32_t i = compute.I[k], j = compute.J[k];
-      const Vec3 dx = compute.separation(i, j);
+      const std::uint32_t i = compute.I[k];
+      const bool boundary = Boundary && is_boundary[k];
+      const std::uint32_t j = boundary ? compute.ghost_of[k] : compute.J[k];
+      const Vec3 dx = compute.separation(i, (boundary ? compute.GX : compute.X)[j]);
       const double d2 = dx.squaredNorm();
-      const double rsum = compute.Rad[i] + compute.Rad[j];
+      const double rsum = compute.Rad[i] + (boundary ? compute.GR : compute.Rad)[j];
       if (d2 >= rsum * rsum) {
         if constexpr (Fric) spring[k].setZero();
         compute.touching[k] = 0;
-        if (is_boundary[k]) [[unlikely]] clear_slot(out, k);
+        if (boundary) [[unlikely]] clear_slot(out, k);
         continue;
       }
       compute.touching[k] = 1;
-      pair[nc] = std::int64_t(k);
-      pi[nc] = i;
-      pj[nc] = j;
-      for (int c = 0; c < 3; ++c) dxs[c][nc] = dx[c];
-      d2s[nc] = d2;
-      ++nc;
+      const int m = boundary ? int(kChunk) - 1 - nb++ : nc++;
+      pair[m] = std::int64_t(k);
+      pi[m] = i;
+      pj[m] = j;
+      for (int c = 0; c < 3; ++c) dxs[c][m] = dx[c];
+      d2s[m] = d2;
     }
-    // The contacts' forces, in one loop version per affine switch.
-    auto contacts = [&](auto with_affine) __attribute__((always_inline)) {  // (inlined into each entry point)
-      for (int m = 0; m < nc; ++m) {
+    // The contacts' forces, in one loop version per affine switch; the data of j from the
+    // particle arrays or (boundary pairs) the ghosts.
+    auto contacts = [&](auto with_affine, int mb, int me, const double* __restrict Vd_j, const double* __restrict Wd_j,
+                        const double* __restrict R_j) __attribute__((always_inline)) {  // (inlined into each entry point)
+      for (int m = mb; m < me; ++m) {
         const std::int64_t k = pair[m], i = pi[m], j = pj[m];
-        const double ri = compute.Rad[i], rj = compute.Rad[j];
+        const double ri = compute.Rad[i], rj = R_j[j];
         const Vec3 dx(dxs[0][m], dxs[1][m], dxs[2][m]);
         const Vec3 vi(Vd[3 * i], Vd[3 * i + 1], Vd[3 * i + 2]);
-        const Vec3 vj(Vd[3 * j], Vd[3 * j + 1], Vd[3 * j + 2]);
+        const Vec3 vj(Vd_j[3 * j], Vd_j[3 * j + 1], Vd_j[3 * j + 2]);
         Vec3 wi(0.0, 0.0, 0.0), wj(0.0, 0.0, 0.0), sp(0.0, 0.0, 0.0);
         if constexpr (Rot) {
           wi = Vec3(Wd[3 * i], Wd[3 * i + 1], Wd[3 * i + 2]);
-          wj = Vec3(Wd[3 * j], Wd[3 * j + 1], Wd[3 * j + 2]);
+          wj = Vec3(Wd_j[3 * j], Wd_j[3 * j + 1], Wd_j[3 * j + 2]);
         }
         if constexpr (Fric) sp = Vec3(Sd[3 * k], Sd[3 * k + 1], Sd[3 * k + 2]);
         const PairKinematics g = compute.kinematics(dx, d2s[m], ri, rj, compute.R_star[k], compute.m_star[k], vi, vj,
@@ -431,16 +494,36 @@ template <bool Rot, bool Fric, class Kernel>
         }
       }
     };
-    if (Kernel::periodic && compute.affine) contacts(std::true_type{});  // (one version without a cell)
-    else contacts(std::false_type{});
-    for (int m = 0; m < nc; ++m) {
+    // (the two segments in a loop, not two calls: one copy of the loop's code)
+    const int mb[2] = {0, int(kChunk) - nb}, me[2] = {nc, int(kChunk)};
+    const double* const vj_base[2] = {Vd, GVd};
+    const double* const wj_base[2] = {Wd, GWd};
+    const double* const rj_base[2] = {compute.Rad, compute.GR};
+    for (int seg = 0; seg < (nb > 0 ? 2 : 1); ++seg) {
+      if (Kernel::periodic && compute.affine)  // (one version without a cell)
+        contacts(std::true_type{}, mb[seg], me[seg], vj_base[seg], wj_base[seg], rj_base[seg]);
+      else
+        contacts(std::false_type{}, mb[seg], me[seg], vj_base[seg], wj_base[seg], rj_base[seg]);
+    }
+    // Added in descending pair order: the two segments merged.
+    const auto add = [&](int m, bool boundary) __attribute__((always_inline)) {
       const std::size_t k = std::size_t(pair[m]);
       my.worst.offer(ratio[m], k);
       if constexpr (Fric) spring[k] = Vec3(S[0][m], S[1][m], S[2][m]);
       const Vec3 fi(F[0][m], F[1][m], F[2][m]);
       run.add(std::uint32_t(pi[m]), fi, Rot ? Vec3(Ti[0][m], Ti[1][m], Ti[2][m]) : Vec3::Zero());
-      add_pair_to_j<Rot>(out, k, std::uint32_t(pj[m]), is_boundary[k], fi,
+      add_pair_to_j<Rot>(out, k, std::uint32_t(pj[m]), boundary, fi,
                          Rot ? Vec3(Tj[0][m], Tj[1][m], Tj[2][m]) : Vec3::Zero());
+    };
+    if (nb == 0) {
+      for (int m = 0; m < nc; ++m) add(m, false);
+    } else {
+      int a = 0, b = int(kChunk) - 1;
+      const int b_end = int(kChunk) - 1 - nb;
+      while (a < nc || b > b_end) {
+        if (b == b_end || (a < nc && pair[a] > pair[b])) add(a++, false);
+        else add(b--, true);
+      }
     }
     k1 = k0;
   }
@@ -462,21 +545,28 @@ template <bool Rot, class Kernel>
   const std::uint8_t* const is_boundary = tp.is_boundary.data();
   const std::size_t kb = tp.pair_begin[std::size_t(tid)], ke = tp.pair_begin[std::size_t(tid) + 1];
   if constexpr (!Kernel::bonds) {
-    walk_batched<Rot, Kernel::friction>(compute, kb, ke, is_boundary, my, out);
+    // (the last range has no boundary pairs: a loop without their tests)
+    if (tid + 1 < tp.threads) walk_batched<Rot, Kernel::friction, true>(compute, kb, ke, is_boundary, my, out);
+    else walk_batched<Rot, Kernel::friction, false>(compute, kb, ke, is_boundary, my, out);
     return;
   }
-  RunSums<Rot> run{out};
-  for (std::size_t k = ke; k-- > kb;) {
-    const std::uint32_t i = compute.I[k], j = compute.J[k];
-    Vec3 Fi, Ti, Tj;
-    if (!compute(k, i, j, my, Fi, Ti, Tj)) {
-      if (is_boundary[k]) [[unlikely]] clear_slot(out, k);
-      continue;
+  const auto bonded = [&](auto with_boundary) __attribute__((always_inline)) {
+    RunSums<Rot> run{out};
+    for (std::size_t k = ke; k-- > kb;) {
+      const std::uint32_t i = compute.I[k], j = compute.J[k];
+      Vec3 Fi, Ti, Tj;
+      const bool boundary = decltype(with_boundary)::value && is_boundary[k];
+      if (!compute(k, i, j, boundary, my, Fi, Ti, Tj)) {
+        if (boundary) [[unlikely]] clear_slot(out, k);
+        continue;
+      }
+      run.add(i, Fi, Ti);
+      add_pair_to_j<Rot>(out, k, j, boundary, Fi, Tj);
     }
-    run.add(i, Fi, Ti);
-    add_pair_to_j<Rot>(out, k, j, is_boundary[k], Fi, Tj);
-  }
-  run.end();
+    run.end();
+  };
+  if (tid + 1 < tp.threads) bonded(std::true_type{});
+  else bonded(std::false_type{});
 }
 
 // The walk compiled twice: for the baseline x86-64 (SSE2) and for AVX2, chosen at run
@@ -676,9 +766,24 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   // One thread's share of the pass. On one thread it is called directly: an OpenMP region
   // of one thread still ends in libgomp's team barrier, a futex call per step (~2 % of a
   // 500-particle replica's step).
+  // A range's ghosts (ThreadPartition): its receivers' positions, velocities and spins,
+  // copied by their owner once they are those the walk reads.
+  const auto write_ghosts = [&](const int tid) {
+    ThreadPartition& tp = partition;
+    for (std::size_t g = tp.receiver_begin[std::size_t(tid)]; g < tp.receiver_begin[std::size_t(tid) + 1]; ++g) {
+      const std::uint32_t q = tp.receivers[g];
+      tp.ghost_x[g] = p.x[q];
+      tp.ghost_v[g] = p.v[q];
+      if constexpr (Rot) tp.ghost_w[g] = p.w[q];
+    }
+  };
   const auto share = [&](const int tid) {
     flush_denormals();
     ThreadResults& my = results[std::size_t(tid)];
+    if (!stepping && nth > 1) {
+      write_ghosts(tid);
+      barrier.wait();
+    }
     if (stepping) {
       const std::size_t N = p.size();
       // Read before the barrier: thread 0 may change the partition after it.
@@ -689,6 +794,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       const std::size_t b = same ? partition.particle_begin[std::size_t(tid)] : N * std::size_t(tid) / std::size_t(nth);
       const std::size_t e = same ? partition.particle_begin[std::size_t(tid) + 1] : N * std::size_t(tid + 1) / std::size_t(nth);
       drift_max[std::size_t(tid)] = kick_drift<Rot>(p, x_at_build, b, e, dt);
+      if (!repartition) write_ghosts(tid);  // (else after the new partition)
       if (tid == 0) {
         for (auto& pl : platens) pl.point += dt * pl.velocity;
         ++step_count;
@@ -716,6 +822,10 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
           } catch (...) { error = std::current_exception(); }
         }
         barrier.wait();
+        if (!error && nth > 1) {
+          write_ghosts(tid);
+          barrier.wait();
+        }
       }
     }
     if (!error) {
@@ -726,7 +836,8 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
           {c.bridge, c.pair_normal, c.pair_tangential, c.damping},
           &domain, p.x.data(), p.v.data(), p.w.data(), p.r.data(),
           pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
-          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), history.view(), h_dt,
+          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), tp.ghost_x.data(), tp.ghost_v.data(),
+          tp.ghost_w.data(), tp.ghost_r.data(), tp.ghost_of.data(), history.view(), h_dt,
           {strain_rate[0], strain_rate[1], strain_rate[2]}, strain_rate != Vec3::Zero()};
       const PairSlots slots{p.f.data(), p.t.data(), record_pair_forces ? pairs.force_on_i.data() : nullptr, tp.slot.data(),
                             partition.received_F.data(), partition.received_T.data()};

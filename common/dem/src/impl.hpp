@@ -61,6 +61,17 @@ struct ThreadPartition {
   // receiver_begin[t + 1]), ascending.
   std::vector<std::uint32_t> receivers;
   std::vector<std::size_t> receiver_begin;
+  // Ghosts: a copy of each receiver's position, velocity and spin (receivers[g] in
+  // ghost_x[g], ...), written by its owner after the first kick and read, instead of the
+  // particle arrays, by the walks of the boundary pairs (ghost_of[k]: their j's ghost).
+  // The walks of other ranges thus read no line of a range's particle arrays, whose owner
+  // writes them twice per step: reading them pulled those lines, and the hardware
+  // prefetcher their neighbours, into the other core, and the owner then waited to get
+  // them back (two threads: ~40 us of a 250 us step; docs/BENCHMARKS.md). The radii are
+  // constant: ghost_r is filled here.
+  std::vector<std::uint32_t> ghost_of;
+  std::vector<Vec3> ghost_x, ghost_v, ghost_w;
+  std::vector<double> ghost_r;
   long long made_at_step = 0;
   static constexpr long long kMaxAge = 500;
 };
