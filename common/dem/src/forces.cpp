@@ -176,6 +176,12 @@ void System::Impl::partition_threads(int threads) {
   tp.ghost_v.assign(nr, Vec3::Zero());
   tp.ghost_w.assign(nr, Vec3::Zero());
   tp.ghost_r.resize(nr);
+  tp.ghost_copy.resize(std::size_t(threads));
+  for (auto& c : tp.ghost_copy) {
+    c.x.assign(nr, Vec3::Zero());
+    c.v.assign(nr, Vec3::Zero());
+    c.w.assign(nr, Vec3::Zero());
+  }
   tp.ghost_of.assign(np, 0);
   {
     std::vector<std::uint32_t> ghost(N, 0);
@@ -829,15 +835,22 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       }
     }
     if (!error) {
-      const ThreadPartition& tp = partition;
+      ThreadPartition& tp = partition;
+      ThreadPartition::GhostCopy& ghosts = tp.ghost_copy[std::size_t(tid)];
+      if (tid + 1 < nth) {
+        const std::size_t g0 = tp.receiver_begin[std::size_t(tid) + 1], n = tp.receivers.size() - g0;
+        std::copy_n(tp.ghost_x.begin() + std::ptrdiff_t(g0), n, ghosts.x.begin() + std::ptrdiff_t(g0));
+        std::copy_n(tp.ghost_v.begin() + std::ptrdiff_t(g0), n, ghosts.v.begin() + std::ptrdiff_t(g0));
+        if constexpr (Rot) std::copy_n(tp.ghost_w.begin() + std::ptrdiff_t(g0), n, ghosts.w.begin() + std::ptrdiff_t(g0));
+      }
       const PairKernel<Adh, Fric, Bond, Rot, Per> compute{
           {c.pair_normal, c.pair_tangential, 2.0 * c.damping, c.tangential_damping_ratio},
           {c.bridge, c.damping, c.bridge_tangential_damping_ratio},
           {c.bridge, c.pair_normal, c.pair_tangential, c.damping},
           &domain, p.x.data(), p.v.data(), p.w.data(), p.r.data(),
           pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
-          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), tp.ghost_x.data(), tp.ghost_v.data(),
-          tp.ghost_w.data(), tp.ghost_r.data(), tp.ghost_of.data(), history.view(), h_dt,
+          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), ghosts.x.data(), ghosts.v.data(),
+          ghosts.w.data(), tp.ghost_r.data(), tp.ghost_of.data(), history.view(), h_dt,
           {strain_rate[0], strain_rate[1], strain_rate[2]}, strain_rate != Vec3::Zero()};
       const PairSlots slots{p.f.data(), p.t.data(), record_pair_forces ? pairs.force_on_i.data() : nullptr, tp.slot.data(),
                             partition.received_F.data(), partition.received_T.data()};

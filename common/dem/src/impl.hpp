@@ -72,6 +72,13 @@ struct ThreadPartition {
   std::vector<std::uint32_t> ghost_of;
   std::vector<Vec3> ghost_x, ghost_v, ghost_w;
   std::vector<double> ghost_r;
+  // Each reading thread t copies the ghosts of the later ranges (indices from
+  // receiver_begin[t + 1] on) into its own arrays before its walk: one sequential read of
+  // lines written on another core instead of a miss per pair (+3 %).
+  struct GhostCopy {
+    std::vector<Vec3> x, v, w;
+  };
+  std::vector<GhostCopy> ghost_copy;
   long long made_at_step = 0;
   static constexpr long long kMaxAge = 500;
 };
