@@ -5,7 +5,7 @@
 //   powdem-bench --scene agglomerate|aggregate|repulsive --threads N --steps K
 //                [--sample FILE [--file-order]] [--export FILE] [--particles 5000] [--json]
 //                [--thread-policy adaptive|fixed] [--background-load] [--step-times FILE]
-//                [--isa auto|generic|avx2]
+//                [--isa auto|generic|avx2] [--phase-times]
 //
 // --sample crushes the particles of an "x y z r" file (metres) instead of cutting one from
 // the cached packing, so the very same particles can be run in another code; they are put in
@@ -17,7 +17,8 @@
 // engine's default, may use fewer when measured faster); --background-load starts a child
 // process that keeps one core busy during the timed steps (the shared-host case);
 // --step-times writes each timed step's wall time and thread count (how the adaptive policy
-// behaves step by step).
+// behaves step by step); --phase-times reports, per thread, the wall time of each phase
+// of the step (System::phase_times: where a two-thread step goes, docs/BENCHMARKS.md).
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -47,7 +48,7 @@ int main(int argc, char** argv) {
   std::string scene_name = "agglomerate", sample_file, export_file, step_times_file;
   int threads = 1, particles = 5000, packing_particles = 20000;
   long long steps = 2000;
-  bool as_json = false, background_load = false, file_order = false;
+  bool as_json = false, background_load = false, file_order = false, phase_times = false;
   std::string policy = "adaptive", isa = "auto";
   app.add_option("--scene", scene_name, "agglomerate, aggregate or repulsive")
       ->check(CLI::IsMember({"agglomerate", "aggregate", "repulsive"}))->capture_default_str();
@@ -65,6 +66,7 @@ int main(int argc, char** argv) {
   app.add_option("--step-times", step_times_file, "write 'step seconds threads' per timed step");
   app.add_option("--isa", isa, "force kernel: auto (the CPU's best, or POWDEM_ISA), generic or avx2")
       ->check(CLI::IsMember({"auto", "generic", "avx2"}))->capture_default_str();
+  app.add_flag("--phase-times", phase_times, "report each phase's wall time per thread (us per step)");
   CLI11_PARSE(app, argc, argv);
   try {
     if (isa != "auto") dem::set_kernel_isa(dem::kernel_isa_named(isa, "--isa " + isa));
@@ -141,6 +143,7 @@ int main(int argc, char** argv) {
       }
       usleep(100000);
     }
+    if (phase_times) sys.set_phase_timing(true);
     CALLGRIND_START_INSTRUMENTATION;
     const auto t0 = std::chrono::steady_clock::now();
     if (step_times_file.empty()) {
@@ -185,9 +188,34 @@ int main(int argc, char** argv) {
                       {"contacts", contacts}, {"thread_policy", policy}, {"threads_used", used},
                       {"background_load", background_load}, {"kernel_isa", isa},
                       {"order", sample_file.empty() ? "cut_sample" : file_order ? "file" : "spatial"}};
+  std::string phase_table;
+  if (phase_times) {
+    // microseconds per timed step, per thread and phase
+    const dem::PhaseTimes pt = sys.phase_times();
+    nlohmann::json rows = nlohmann::json::array();
+    phase_table = "us per step";
+    for (int k = 0; k < dem::kPassPhases; ++k) phase_table += std::string(" | ") + dem::pass_phase_name(dem::PassPhase(k));
+    phase_table += "\n";
+    for (std::size_t t = 0; t < pt.seconds.size(); ++t) {
+      nlohmann::json row = {{"thread", t}};
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "thread %zu", t);
+      phase_table += buf;
+      for (int k = 0; k < dem::kPassPhases; ++k) {
+        const double us = pt.passes ? pt.seconds[t][std::size_t(k)] / double(pt.passes) * 1e6 : 0.0;
+        row[dem::pass_phase_name(dem::PassPhase(k))] = us;
+        std::snprintf(buf, sizeof buf, " | %.1f", us);
+        phase_table += buf;
+      }
+      phase_table += "\n";
+      rows.push_back(row);
+    }
+    j["phase_us_per_step"] = rows;
+    j["phase_passes"] = pt.passes;
+  }
   if (as_json) std::printf("%s\n", j.dump().c_str());
-  else std::printf("%s: %zu particles x %lld steps, %d threads, %s kernel: %.3f s, %.3g particle-steps/s\n",
+  else std::printf("%s: %zu particles x %lld steps, %d threads, %s kernel: %.3f s, %.3g particle-steps/s\n%s",
                    scene_name.c_str(), n, steps, threads, isa.c_str(), wall,
-                   double(n) * double(steps) / wall);
+                   double(n) * double(steps) / wall, phase_table.c_str());
   return 0;
 }

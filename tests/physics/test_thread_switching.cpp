@@ -6,6 +6,7 @@
 // 11 steps, across neighbour rebuilds and partition refreshes).
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <omp.h>
 #include "cluster_fixture.hpp"
 
@@ -98,3 +99,44 @@ TEST(Determinism, SystemsSteppedInsideAParallelLoopRunOnOneThreadEachAndKeepThei
 }
 
 }  // namespace
+
+// The phase timer (powdem-bench --phase-times) is speed diagnostics only: the same bits
+// with it on, one sum per thread and pass, and every phase an interval inside step().
+TEST(PhaseTiming, ChangesNoTrajectoryAndStaysWithinTheSteps) {
+  for (int threads : {1, 2}) {
+    omp_set_num_threads(threads);
+    auto timed = powdem::test::cluster(6, dem::Physics{true, true, false, true}, 50e-9, 11, 1.98, 5.0);
+    auto plain = powdem::test::cluster(6, dem::Physics{true, true, false, true}, 50e-9, 11, 1.98, 5.0);
+    timed.set_thread_policy({false});
+    plain.set_thread_policy({false});
+    timed.run(1);  // (the first step also evaluates the initial forces: a second pass)
+    plain.run(1);
+    timed.set_phase_timing(true);
+    const auto t0 = std::chrono::steady_clock::now();
+    timed.run(300);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    plain.run(300);
+    for (std::size_t i = 0; i < timed.particles().size(); ++i) {
+      ASSERT_EQ(timed.particles().x[i], plain.particles().x[i]) << "particle " << i << ", " << threads << " threads";
+      ASSERT_EQ(timed.particles().w[i], plain.particles().w[i]) << "particle " << i;
+    }
+    const dem::PhaseTimes pt = timed.phase_times();
+    EXPECT_EQ(pt.passes, 300);  // one force pass per step
+    ASSERT_EQ(pt.seconds.size(), std::size_t(threads));
+    for (const auto& per : pt.seconds) {
+      double sum = 0.0;
+      for (double s : per) {
+        EXPECT_GE(s, 0.0);
+        sum += s;
+      }
+      EXPECT_GT(sum, 0.0);
+      EXPECT_LE(sum, wall) << "the phases of a thread lie within the steps that were timed";
+    }
+    // The walk is where a step's work is: never nothing.
+    EXPECT_GT(pt.seconds[0][std::size_t(dem::PassPhase::Walk)], 0.0);
+    timed.set_phase_timing(true);  // (turned on again: the sums restart)
+    EXPECT_EQ(timed.phase_times().passes, 0);
+    EXPECT_STREQ(dem::pass_phase_name(dem::PassPhase::WaitWalks), "wait_walks");
+  }
+  omp_set_num_threads(2);
+}

@@ -27,6 +27,8 @@
 // the owner's kick and second kick of particles near the cut then ran at half speed;
 // docs/BENCHMARKS.md).
 #include <algorithm>
+#include <array>
+#include <chrono>
 #include <cmath>
 #include <exception>
 #include <limits>
@@ -52,6 +54,25 @@ struct Worst {
 struct PendingBreak {
   std::size_t pair;
   BreakMode mode;
+};
+// A thread's clock between the phase boundaries of a pass (System::set_phase_timing);
+// sums null: not timing (no clock read).
+struct PhaseClock {
+  std::array<double, kPassPhases>* sums = nullptr;
+  double t = 0.0;
+  static double now() {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  }
+  void lap(PassPhase phase) {
+    if (!sums) return;
+    const double n = now();
+    (*sums)[std::size_t(phase)] += n - t;
+    t = n;
+  }
+};
+struct alignas(64) PhaseSlot {  // (a cache line of its own per thread)
+  std::array<double, kPassPhases> seconds{};
+  double end = 0.0;
 };
 // Per-thread results of a force pass, merged serially in a fixed order afterwards.
 struct alignas(64) ThreadResults {  // (a cache line of its own per thread)
@@ -680,7 +701,7 @@ struct ParticleFinish {
   template <bool Rot, class Wait>
   [[gnu::flatten, gnu::noinline]] void run(const ThreadPartition& tp, const PairSlots& out, std::size_t pb,
                                            std::size_t pe, std::size_t rb, std::size_t re, ThreadResults& my,
-                                           const Wait& wait_walks) const {
+                                           const Wait& wait_walks, PhaseClock& clock) const {
     // Raw pointers and the platens' planes in locals: the byte stores to the touching flags
     // would otherwise make the compiler reload every vector's data pointer per particle.
     Vec3* __restrict const X = p.x.data();
@@ -735,12 +756,15 @@ struct ParticleFinish {
     const std::uint32_t* const in_start = tp.in_start.data();
     for (std::size_t q = pb; q < pe; ++q)
       if (in_start[q] == in_start[q + 1]) one(q);
+    clock.lap(PassPhase::Particles);
     wait_walks();
+    clock.lap(PassPhase::WaitWalks);
     for (std::size_t r = rb; r < re; ++r) one(tp.receivers[r]);
     // The platen totals are summed in particle order (force_pass): with receivers finished
     // last, the lists need sorting; without (one thread, the first range) they are in order.
     if (rb < re)
       for (std::size_t s = 0; s < nplat; ++s) std::sort(my.platen_touching[s].begin(), my.platen_touching[s].end());
+    clock.lap(PassPhase::Receivers);
   }
 };
 }  // namespace
@@ -783,11 +807,17 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       if constexpr (Rot) tp.ghost_w[g] = p.w[q];
     }
   };
+  const bool timing = time_phases;
+  std::vector<PhaseSlot> phase(timing ? std::size_t(nth) : 0);
+  const double pass_start = timing ? PhaseClock::now() : 0.0;
   const auto share = [&](const int tid) {
+    PhaseClock clock{timing ? &phase[std::size_t(tid)].seconds : nullptr, pass_start};
+    clock.lap(PassPhase::Fork);
     flush_denormals();
     ThreadResults& my = results[std::size_t(tid)];
     if (!stepping && nth > 1) {
       write_ghosts(tid);
+      clock.lap(PassPhase::Kick);
       barrier.wait();
     }
     if (stepping) {
@@ -801,6 +831,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       const std::size_t e = same ? partition.particle_begin[std::size_t(tid) + 1] : N * std::size_t(tid + 1) / std::size_t(nth);
       drift_max[std::size_t(tid)] = kick_drift<Rot>(p, x_at_build, b, e, dt);
       if (!repartition) write_ghosts(tid);  // (else after the new partition)
+      clock.lap(PassPhase::Kick);
       if (tid == 0) {
         for (auto& pl : platens) pl.point += dt * pl.velocity;
         ++step_count;
@@ -834,6 +865,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
         }
       }
     }
+    clock.lap(PassPhase::Barrier);
     if (!error) {
       ThreadPartition& tp = partition;
       ThreadPartition::GhostCopy& ghosts = tp.ghost_copy[std::size_t(tid)];
@@ -856,20 +888,33 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
                             partition.received_F.data(), partition.received_T.data()};
       walk_pairs<Rot>(isa, compute, tp, tid, my, slots);
       if (nth > 1) walked[std::size_t(tid)].set();  // (on one thread nobody waits)
+      clock.lap(PassPhase::Walk);
       // Particles that receive boundary contributions wait for the walks of the earlier
       // ranges (they send them: no later range does).
       const auto wait_walks = [&] {
         for (int u = 0; u < tid; ++u) walked[std::size_t(u)].wait();
       };
       finish.run<Rot>(tp, slots, tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1],
-                      tp.receiver_begin[std::size_t(tid)], tp.receiver_begin[std::size_t(tid) + 1], my, wait_walks);
+                      tp.receiver_begin[std::size_t(tid)], tp.receiver_begin[std::size_t(tid) + 1], my, wait_walks,
+                      clock);
     }
+    if (timing) phase[std::size_t(tid)].end = clock.t;
   };
   if (nth == 1) {
     share(0);
   } else {
 #pragma omp parallel num_threads(nth)
     share(omp_get_thread_num());
+  }
+  if (timing) {
+    const double end = PhaseClock::now();
+    if (phase_sums.seconds.size() < std::size_t(nth)) phase_sums.seconds.resize(std::size_t(nth), {});
+    for (int t = 0; t < nth; ++t) {
+      PhaseSlot& ps = phase[std::size_t(t)];
+      ps.seconds[std::size_t(PassPhase::Join)] += end - ps.end;
+      for (int k = 0; k < kPassPhases; ++k) phase_sums.seconds[std::size_t(t)][std::size_t(k)] += ps.seconds[std::size_t(k)];
+    }
+    ++phase_sums.passes;
   }
   if (error) std::rethrow_exception(error);
   pair_forces_current = record_pair_forces;

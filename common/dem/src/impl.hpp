@@ -133,6 +133,8 @@ struct System::Impl {
   bool need_build = true;
   bool record_pair_forces = true;   // set_record_pair_forces
   bool pair_forces_current = true;  // pairs.force_on_i holds the last pass's forces
+  bool time_phases = false;         // set_phase_timing
+  PhaseTimes phase_sums;
 
   std::vector<Platen> platens;
   std::vector<PlatenContacts> platen_contacts;  // aligned with platens

@@ -295,6 +295,19 @@ std::vector<PairView> System::interacting_pairs() const {
   return out;
 }
 
+const char* pass_phase_name(PassPhase phase) {
+  static constexpr const char* names[kPassPhases] = {"fork", "kick", "barrier", "walk",
+                                                     "particles", "wait_walks", "receivers", "join"};
+  return names[int(phase)];
+}
+
+void System::set_phase_timing(bool on) {
+  impl_->time_phases = on;
+  if (on) impl_->phase_sums = {};
+}
+
+PhaseTimes System::phase_times() const { return impl_->phase_sums; }
+
 void System::set_record_pair_forces(bool on) {
   impl_->record_pair_forces = on;
   if (!on) impl_->pair_forces_current = false;

@@ -1,6 +1,7 @@
 #pragma once
 // The engine: particles, box, neighbour list, contact history, platens and the velocity
 // Verlet integrator. It reports through return values and observers; no I/O.
+#include <array>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -101,6 +102,20 @@ KernelIsa kernel_isa_named(const std::string& name, const std::string& what);
 // std::invalid_argument if not supported.
 void set_kernel_isa(KernelIsa isa);
 
+// The phases of a force pass, per thread, for speed diagnostics (System::phase_times):
+// fork (from the pass's start until the thread runs), first kick and drift (with the ghost
+// copies a range writes for the others), barrier (waiting for the other threads' kicks, and
+// neighbour rebuilds and repartitions), walk of the pairs, the particles that receive no
+// boundary contribution (platens, second kick, guards), wait for the earlier ranges' walks,
+// the receiving particles, join (from the thread's end until the pass's region ends).
+enum class PassPhase { Fork, Kick, Barrier, Walk, Particles, WaitWalks, Receivers, Join };
+inline constexpr int kPassPhases = 8;
+const char* pass_phase_name(PassPhase phase);  // "fork", "kick", ...
+struct PhaseTimes {
+  long long passes = 0;                                   // force passes timed
+  std::vector<std::array<double, kPassPhases>> seconds;   // per thread: summed wall time
+};
+
 class System {
  public:
   System(Particles particles, Domain domain, Material material, Physics physics, double skin,
@@ -183,6 +198,11 @@ class System {
   // store per contact and step (3.5 % of a step, docs/BENCHMARKS.md). Turned on again, the
   // forces are there after the next force pass. No effect on the trajectory.
   void set_record_pair_forces(bool on);
+  // Speed diagnostics (powdem-bench --phase-times): time each phase of each force pass per
+  // thread (two clock reads per phase and thread; off by default). Turning it on resets the
+  // sums. No effect on the trajectory.
+  void set_phase_timing(bool on);
+  PhaseTimes phase_times() const;
   std::vector<int> coordination() const;          // contacts (touching or bonded) per particle
   std::vector<PairView> interacting_pairs() const;
   const std::vector<BreakEvent>& break_log() const;
