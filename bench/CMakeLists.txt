@@ -21,3 +21,6 @@ target_link_libraries(powdem-fingerprint PRIVATE powdem_runner CLI11::CLI11 powd
 
 add_executable(powdem-compact-probe compact_probe.cpp)
 target_link_libraries(powdem-compact-probe PRIVATE powdem_runner CLI11::CLI11 powdem_options powdem_warnings)
+
+add_executable(powdem-core-latency core_latency.cpp)
+target_link_libraries(powdem-core-latency PRIVATE CLI11::CLI11 Threads::Threads powdem_options powdem_warnings)
