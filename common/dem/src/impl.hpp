@@ -68,7 +68,7 @@ struct ThreadPartition {
   // writes them twice per step: reading them pulled those lines, and the hardware
   // prefetcher their neighbours, into the other core, and the owner then waited to get
   // them back (two threads: ~40 us of a 250 us step; docs/BENCHMARKS.md). The radii are
-  // constant: ghost_r is filled here.
+  // constant: ghost_r is filled when the partition is made.
   std::vector<std::uint32_t> ghost_of;
   std::vector<Vec3> ghost_x, ghost_v, ghost_w;
   std::vector<double> ghost_r;

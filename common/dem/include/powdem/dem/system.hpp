@@ -105,9 +105,10 @@ void set_kernel_isa(KernelIsa isa);
 // The phases of a force pass, per thread, for speed diagnostics (System::phase_times):
 // fork (from the pass's start until the thread runs), first kick and drift (with the ghost
 // copies a range writes for the others), barrier (waiting for the other threads' kicks, and
-// neighbour rebuilds and repartitions), walk of the pairs, the particles that receive no
-// boundary contribution (platens, second kick, guards), wait for the earlier ranges' walks,
-// the receiving particles, join (from the thread's end until the pass's region ends).
+// neighbour rebuilds and repartitions), walk of the pairs (with the copy of the ghosts it
+// reads), the particles that receive no boundary contribution (platens, second kick,
+// guards), wait for the earlier ranges' walks, the receiving particles, join (from the
+// thread's end until the pass's region ends).
 enum class PassPhase { Fork, Kick, Barrier, Walk, Particles, WaitWalks, Receivers, Join };
 inline constexpr int kPassPhases = 8;
 const char* pass_phase_name(PassPhase phase);  // "fork", "kick", ...
