@@ -118,6 +118,15 @@ struct Snapshot {
   std::vector<Vec3> x, f, w;
   std::size_t breaks;
 };
+// Positions, forces and spins equal bit for bit (what: the case, in the failure message).
+void expect_same_bits(const Snapshot& a, const Snapshot& b, const std::string& what) {
+  ASSERT_EQ(a.x.size(), b.x.size()) << what;
+  for (std::size_t i = 0; i < a.x.size(); ++i) {
+    ASSERT_EQ(a.x[i], b.x[i]) << what << ": particle " << i;
+    ASSERT_EQ(a.f[i], b.f[i]) << what << ": particle " << i;
+    ASSERT_EQ(a.w[i], b.w[i]) << what << ": particle " << i;
+  }
+}
 Snapshot run_with_threads(int threads, dem::Physics ph) {
   omp_set_num_threads(threads);
   auto s = test::cluster(8, ph, 50e-9, 11, 1.98, 5.0);
@@ -133,12 +142,8 @@ TEST(Determinism, BitwiseIdenticalWithOneAndTwoThreads) {
     // (three threads: a range that receives boundary contributions from two earlier ones)
     for (int threads : {2, 3}) {
       const auto b = run_with_threads(threads, ph);
-      ASSERT_EQ(a.x.size(), b.x.size());
-      for (std::size_t i = 0; i < a.x.size(); ++i) {
-        ASSERT_EQ(a.x[i], b.x[i]) << "particle " << i << " bonds " << ph.bonds << " threads " << threads;
-        ASSERT_EQ(a.f[i], b.f[i]) << "particle " << i;
-        ASSERT_EQ(a.w[i], b.w[i]) << "particle " << i;
-      }
+      ASSERT_NO_FATAL_FAILURE(
+          expect_same_bits(a, b, "bonds " + std::to_string(ph.bonds) + " threads " + std::to_string(threads)));
       EXPECT_EQ(a.breaks, b.breaks);
     }
     if (ph.bonds) { EXPECT_GT(a.breaks, 0u) << "the aggregate case should break bonds"; }
@@ -179,12 +184,7 @@ TEST(Determinism, PeriodicCellBitwiseIdenticalWithOneTwoAndThreeThreads) {
   const Snapshot a = run_periodic_cell(1);
   for (int threads : {2, 3}) {
     const Snapshot b = run_periodic_cell(threads);
-    ASSERT_EQ(a.x.size(), b.x.size());
-    for (std::size_t i = 0; i < a.x.size(); ++i) {
-      ASSERT_EQ(a.x[i], b.x[i]) << "particle " << i << " threads " << threads;
-      ASSERT_EQ(a.f[i], b.f[i]) << "particle " << i << " threads " << threads;
-      ASSERT_EQ(a.w[i], b.w[i]) << "particle " << i << " threads " << threads;
-    }
+    ASSERT_NO_FATAL_FAILURE(expect_same_bits(a, b, "threads " + std::to_string(threads)));
   }
 }
 
@@ -212,14 +212,9 @@ TEST(Determinism, SameBitsWithEveryInstructionSet) {
     const Snapshot a = c.run();
     dem::set_kernel_isa(dem::KernelIsa::Avx2);
     const Snapshot b = c.run();
-    ASSERT_EQ(a.x.size(), b.x.size());
+    ASSERT_NO_FATAL_FAILURE(expect_same_bits(a, b, c.name));
     double moved = 0.0;
-    for (std::size_t i = 0; i < a.x.size(); ++i) {
-      ASSERT_EQ(a.x[i], b.x[i]) << c.name << ": particle " << i;
-      ASSERT_EQ(a.f[i], b.f[i]) << c.name << ": particle " << i;
-      ASSERT_EQ(a.w[i], b.w[i]) << c.name << ": particle " << i;
-      moved = std::max(moved, a.f[i].norm());
-    }
+    for (const Vec3& f : a.f) moved = std::max(moved, f.norm());
     EXPECT_GT(moved, 0.0) << c.name << ": no force at all, nothing compared";
     EXPECT_EQ(a.breaks, b.breaks) << c.name;
   }

@@ -113,6 +113,14 @@ void System::Impl::partition_threads(int threads) {
   tp.pair_begin.assign(std::size_t(threads) + 1, 0);
   tp.particle_begin[std::size_t(threads)] = std::uint32_t(N);
   tp.pair_begin[std::size_t(threads)] = np;
+  // f(k) for each boundary pair of the current cuts (j beyond its i's range), ascending.
+  const auto for_each_boundary_pair = [&](auto&& f) {
+    std::size_t t = 0;
+    for (std::size_t k = 0; k < np; ++k) {
+      while (pairs.i[k] >= tp.particle_begin[t + 1]) ++t;
+      if (pairs.j[k] >= tp.particle_begin[t + 1]) f(k);
+    }
+  };
 
   if (threads > 1) {
     // Work per particle: its own cost and that of the pairs it is i of (the list is sorted by
@@ -148,11 +156,8 @@ void System::Impl::partition_threads(int threads) {
     // Then again with the cost of the pairs across these cuts (on their i) and of the
     // particles receiving them (the ghost copy, the slots read): lines that cross cores.
     std::vector<std::uint8_t> receives(N, 0);
-    std::size_t t = 0;
-    for (std::size_t k = 0; k < np; ++k) {
+    for_each_boundary_pair([&](std::size_t k) {
       const std::uint32_t i = pairs.i[k], j = pairs.j[k];
-      while (i >= tp.particle_begin[t + 1]) ++t;
-      if (j < tp.particle_begin[t + 1]) continue;
       work[i] += kBoundaryPairCost;
       total += kBoundaryPairCost;
       if (!receives[j]) {
@@ -160,7 +165,7 @@ void System::Impl::partition_threads(int threads) {
         work[j] += kReceiverCost;
         total += kReceiverCost;
       }
-    }
+    });
     cut();
   }
   for (int t = 1; t < threads; ++t)
@@ -169,11 +174,10 @@ void System::Impl::partition_threads(int threads) {
 
   tp.is_boundary.assign(np, 0);
   std::vector<std::uint32_t> boundary;
-  for (int u = 0; u < threads; ++u) {
-    const std::uint32_t end = tp.particle_begin[std::size_t(u) + 1];
-    for (std::size_t k = tp.pair_begin[std::size_t(u)]; k < tp.pair_begin[std::size_t(u) + 1]; ++k)
-      if (pairs.j[k] >= end) { boundary.push_back(std::uint32_t(k)); tp.is_boundary[k] = 1; }
-  }
+  for_each_boundary_pair([&](std::size_t k) {
+    boundary.push_back(std::uint32_t(k));
+    tp.is_boundary[k] = 1;
+  });
   // Per particle, the slots of the boundary pairs it is j of, in descending pair order.
   tp.in_start.assign(N + 1, 0);
   for (std::uint32_t k : boundary) ++tp.in_start[pairs.j[k] + 1];
@@ -830,7 +834,8 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       const std::size_t b = same ? partition.particle_begin[std::size_t(tid)] : N * std::size_t(tid) / std::size_t(nth);
       const std::size_t e = same ? partition.particle_begin[std::size_t(tid) + 1] : N * std::size_t(tid + 1) / std::size_t(nth);
       drift_max[std::size_t(tid)] = kick_drift<Rot>(p, x_at_build, b, e, dt);
-      if (!repartition) write_ghosts(tid);  // (else after the new partition)
+      // (after a new partition, and after a rebuild, they are written again below)
+      if (!repartition) write_ghosts(tid);
       clock.lap(PassPhase::Kick);
       if (tid == 0) {
         for (auto& pl : platens) pl.point += dt * pl.velocity;

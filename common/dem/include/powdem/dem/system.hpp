@@ -200,8 +200,8 @@ class System {
   // forces are there after the next force pass. No effect on the trajectory.
   void set_record_pair_forces(bool on);
   // Speed diagnostics (powdem-bench --phase-times): time each phase of each force pass per
-  // thread (two clock reads per phase and thread; off by default). Turning it on resets the
-  // sums. No effect on the trajectory.
+  // thread (one clock read per phase boundary and thread; off by default). Turning it on
+  // resets the sums. No effect on the trajectory.
   void set_phase_timing(bool on);
   PhaseTimes phase_times() const;
   std::vector<int> coordination() const;          // contacts (touching or bonded) per particle
