@@ -153,7 +153,9 @@ TEST(Determinism, BitwiseIdenticalWithOneAndTwoThreads) {
 namespace {
 // A periodic cell of adhesive frictional spheres squeezed along z by the affine velocity
 // field (the compaction scene's kinematics: the batched contact loop's affine version).
-Snapshot run_periodic_cell(int threads = 2) {
+// bonds: the pairs touching halfway are bonded, and the rest of the squeeze loads and
+// breaks their bridges (the bridge lanes' affine version).
+Snapshot run_periodic_cell(int threads = 2, bool bonds = false) {
   omp_set_num_threads(threads);
   const double R = 50e-9, L = 1.3e-6;
   const auto [x, r, dom] = test::periodic_gas(400, L, R, 5);
@@ -161,7 +163,7 @@ Snapshot run_periodic_cell(int threads = 2) {
   m.damping = 0.05;
   dem::Guards guards;
   guards.max_overlap = 1e9;  // a random gas: first overlaps are large, and beside the point
-  dem::System s(dem::Particles::spheres(x, r, 6000.0, 1.0), dom, m, dem::Physics{true, true, false, true}, 10e-9,
+  dem::System s(dem::Particles::spheres(x, r, 6000.0, 1.0), dom, m, dem::Physics{true, true, bonds, true}, 10e-9,
                 guards);
   s.set_time_step(0.2 * s.contact_time(dem::PlatenContact::Excluded));
   const double shrink = 0.9995;
@@ -171,6 +173,7 @@ Snapshot run_periodic_cell(int threads = 2) {
     Lz *= shrink;
     s.set_box(Vec3::Zero(), Vec3(L, L, Lz));
     s.step();
+    if (bonds && k == 200) { EXPECT_GT(s.bond_touching_pairs(1e-9), 20u); }
   }
   omp_set_num_threads(2);
   return {s.particles().x, s.particles().f, s.particles().w, s.break_log().size()};
@@ -192,7 +195,9 @@ TEST(Determinism, PeriodicCellBitwiseIdenticalWithOneTwoAndThreeThreads) {
 // (KernelIsa): every lane does the same IEEE operations in the same order, so a replica
 // gives the same bits on any worker. Checked on the batched contact loop (one and two
 // threads, with and without rotation), its affine version in a periodic cell, and the
-// bonded kernel (which runs the baseline code under either choice).
+// intact bridges' lanes (the AVX2 path; the baseline code computes bridges one by one, so
+// this compares the lanes with the scalar bridge law): one and two threads (bridges across
+// the cut read their j's ghost), without rotation, and in a straining periodic cell.
 TEST(Determinism, SameBitsWithEveryInstructionSet) {
   if (!dem::kernel_isa_supported(dem::KernelIsa::Avx2)) GTEST_SKIP() << "this CPU has no AVX2";
   const dem::KernelIsa before = dem::kernel_isa();
@@ -204,6 +209,9 @@ TEST(Determinism, SameBitsWithEveryInstructionSet) {
       {"agglomerate", [] { return run_with_threads(1, dem::Physics{true, true, false, true}); }},
       {"agglomerate, two threads", [] { return run_with_threads(2, dem::Physics{true, true, false, true}); }},
       {"aggregate", [] { return run_with_threads(1, dem::Physics{true, true, true, true}); }},
+      {"aggregate, two threads", [] { return run_with_threads(2, dem::Physics{true, true, true, true}); }},
+      {"aggregate, no rotation", [] { return run_with_threads(1, dem::Physics{true, true, true, false}); }},
+      {"aggregate in a periodic cell under strain", [] { return run_periodic_cell(2, true); }},
       {"repulsive, no rotation", [] { return run_with_threads(1, dem::Physics{false, true, false, false}); }},
       {"Hertz only", [] { return run_with_threads(1, dem::Physics{false, false, false, false}); }},
       {"periodic cell under strain", [] { return run_periodic_cell(); }}};
@@ -217,6 +225,7 @@ TEST(Determinism, SameBitsWithEveryInstructionSet) {
     for (const Vec3& f : a.f) moved = std::max(moved, f.norm());
     EXPECT_GT(moved, 0.0) << c.name << ": no force at all, nothing compared";
     EXPECT_EQ(a.breaks, b.breaks) << c.name;
+    if (std::string(c.name).starts_with("aggregate")) { EXPECT_GT(a.breaks, 0u) << c.name << ": no bridge broke"; }
   }
   dem::set_kernel_isa(before);
 }

@@ -38,6 +38,7 @@
 #include <omp.h>
 #include "impl.hpp"
 #include "isa.hpp"
+#include "bridge_lanes.hpp"
 #include "pair_evaluators.hpp"
 #include "threads.hpp"
 
@@ -561,10 +562,176 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
   run.end();
 }
 
+// The walk with bonds, batched: the owned pairs in chunks of kChunk, from the last down. In
+// each chunk a scalar pass stages the intact bridges (their separation, ends and pair) and
+// computes every other pair on the spot with the scalar kernel (contacts, broken bridges,
+// pairs out of contact); the staged bridges then go through IntactBridgeLanes four at a
+// time (bridge_lanes.hpp: the scalar arithmetic lane by lane, bitwise the same results);
+// a last scalar pass adds everything to the particles in descending pair order, as the
+// scalar path does. Bridges fill the chunk's arrays from the front, [0, nb), the other
+// pairs in contact from the back, [kChunk - no, kChunk), both in descending pair order.
+template <bool Rot, bool Boundary, class Kernel>
+[[gnu::always_inline]] inline void walk_bonded_batched(const Kernel& compute, std::size_t kb, std::size_t ke,
+                                                       const std::uint8_t* is_boundary, ThreadResults& my,
+                                                       const PairSlots& out) {
+  using lanes::V;
+  using lanes::V3;
+  constexpr int L = lanes::kLanes;
+  constexpr std::size_t kChunk = 128;
+  const PairHistory::View& hist = compute.history;
+  const lanes::IntactBridgeLanes<Rot> bridge_law{compute.intact.bridge, compute.intact.beta,
+                                                 compute.intact.ct_over_cn, compute.h_dt};
+  alignas(64) std::int64_t pair[kChunk], pi[kChunk], pj[kChunk];
+  alignas(64) std::uint8_t bnd[kChunk];
+  alignas(64) double dxs[3][kChunk], d2s[kChunk];
+  alignas(64) double F[3][kChunk], Ti[3][kChunk], Tj[3][kChunk], ratio[kChunk];
+  alignas(64) std::uint8_t mode[kChunk];
+  RunSums<Rot> run{out};
+  for (std::size_t k1 = ke; k1 > kb;) {
+    const std::size_t k0 = k1 - std::min(kChunk, k1 - kb);
+    int nb = 0, no = 0;
+    for (std::size_t k = k1; k-- > k0;) {
+      const std::uint32_t i = compute.I[k];
+      const bool boundary = Boundary && is_boundary[k];
+      if (hist.bridge[k] == BridgeState::Intact) {
+        const std::uint32_t j = boundary ? compute.ghost_of[k] : compute.J[k];
+        const Vec3 dx = compute.separation(i, (boundary ? compute.GX : compute.X)[j]);
+        const int m = nb++;
+        pair[m] = std::int64_t(k);
+        pi[m] = i;
+        pj[m] = j;
+        bnd[m] = boundary;
+        for (int c = 0; c < 3; ++c) dxs[c][m] = dx[c];
+        d2s[m] = dx.squaredNorm();
+        compute.touching[k] = 1;
+        continue;
+      }
+      Vec3 Fi, Tpi, Tpj;
+      if (!compute(k, i, compute.J[k], boundary, my, Fi, Tpi, Tpj)) {
+        if (boundary) [[unlikely]] clear_slot(out, k);
+        continue;
+      }
+      const int m = int(kChunk) - 1 - no++;
+      pair[m] = std::int64_t(k);
+      pi[m] = i;
+      bnd[m] = boundary;
+      mode[m] = std::uint8_t(BreakMode::None);
+      ratio[m] = 0.0;  // (offered by the scalar kernel)
+      for (int c = 0; c < 3; ++c) {
+        F[c][m] = Fi[c];
+        if constexpr (Rot) { Ti[c][m] = Tpi[c]; Tj[c][m] = Tpj[c]; }
+      }
+    }
+    // The last group's spare lanes repeat the last bridge (their results are not used).
+    for (int m = nb; m < ((nb + L - 1) / L) * L; ++m) {
+      pair[m] = pair[nb - 1];
+      pi[m] = pi[nb - 1];
+      pj[m] = pj[nb - 1];
+      bnd[m] = bnd[nb - 1];
+      for (int c = 0; c < 3; ++c) dxs[c][m] = dxs[c][nb - 1];
+      d2s[m] = d2s[nb - 1];
+    }
+    const auto bridges = [&](auto with_affine) __attribute__((always_inline)) {
+      for (int m0 = 0; m0 < nb; m0 += L) {
+        // The lanes' pairs, their ends' data (j: its ghost for a boundary pair) and
+        // histories, each field's four values gathered into one vector.
+        std::int64_t k[L];
+        const Vec3 *vi[L], *vj[L], *wi[L], *wj[L];
+        double ri[L], rj[L];
+        for (int l = 0; l < L; ++l) {
+          const int m = m0 + l;
+          const bool b = Boundary && bnd[m];
+          k[l] = pair[m];
+          vi[l] = &compute.V[pi[m]];
+          vj[l] = &(b ? compute.GV : compute.V)[pj[m]];
+          wi[l] = &compute.W[pi[m]];
+          wj[l] = &(b ? compute.GW : compute.W)[pj[m]];
+          ri[l] = compute.Rad[pi[m]];
+          rj[l] = (b ? compute.GR : compute.Rad)[pj[m]];
+        }
+        const auto gather = [](const auto& value) __attribute__((always_inline)) {
+          return V{value(0), value(1), value(2), value(3)};
+        };
+        const auto gather3 = [&](const auto& vec) __attribute__((always_inline)) {
+          return V3{gather([&](int l) { return vec(l)[0]; }), gather([&](int l) { return vec(l)[1]; }),
+                    gather([&](int l) { return vec(l)[2]; })};
+        };
+        static_assert(L == 4);
+        lanes::BridgeIn in;
+        in.dx = {*reinterpret_cast<const V*>(&dxs[0][m0]), *reinterpret_cast<const V*>(&dxs[1][m0]),
+                 *reinterpret_cast<const V*>(&dxs[2][m0])};
+        in.d2 = *reinterpret_cast<const V*>(&d2s[m0]);
+        in.ri = gather([&](int l) { return ri[l]; });
+        in.rj = gather([&](int l) { return rj[l]; });
+        in.vi = gather3([&](int l) -> const Vec3& { return *vi[l]; });
+        in.vj = gather3([&](int l) -> const Vec3& { return *vj[l]; });
+        V3 thT{};
+        V tw{};
+        if constexpr (Rot) {
+          in.wi = gather3([&](int l) -> const Vec3& { return *wi[l]; });
+          in.wj = gather3([&](int l) -> const Vec3& { return *wj[l]; });
+          thT = gather3([&](int l) -> const Vec3& { return hist.bending[k[l]]; });
+          tw = gather([&](int l) { return hist.twisting[k[l]]; });
+        }
+        in.R_star = gather([&](int l) { return compute.R_star[k[l]]; });
+        in.inv_R = gather([&](int l) { return compute.inv_R_star[k[l]]; });
+        in.c_n = gather([&](int l) { return compute.bridge_damping[k[l]]; });
+        in.ref_distance = gather([&](int l) { return hist.ref_distance[k[l]]; });
+        V3 uT = gather3([&](int l) -> const Vec3& { return hist.tangential[k[l]]; });
+        const lanes::BridgeOut o =
+            bridge_law.template operator()<decltype(with_affine)::value>(in, uT, thT, tw, compute.strain_rate);
+        *reinterpret_cast<V*>(&F[0][m0]) = o.F.x;
+        *reinterpret_cast<V*>(&F[1][m0]) = o.F.y;
+        *reinterpret_cast<V*>(&F[2][m0]) = o.F.z;
+        if constexpr (Rot) {
+          *reinterpret_cast<V*>(&Ti[0][m0]) = o.Ti.x;
+          *reinterpret_cast<V*>(&Ti[1][m0]) = o.Ti.y;
+          *reinterpret_cast<V*>(&Ti[2][m0]) = o.Ti.z;
+          *reinterpret_cast<V*>(&Tj[0][m0]) = o.Tj.x;
+          *reinterpret_cast<V*>(&Tj[1][m0]) = o.Tj.y;
+          *reinterpret_cast<V*>(&Tj[2][m0]) = o.Tj.z;
+        }
+        *reinterpret_cast<V*>(&ratio[m0]) = o.ratio;
+        const int nl = std::min(L, nb - m0);
+        for (int l = 0; l < nl; ++l) {
+          hist.tangential[k[l]] = Vec3(uT.x[l], uT.y[l], uT.z[l]);
+          if constexpr (Rot) {
+            hist.bending[k[l]] = Vec3(thT.x[l], thT.y[l], thT.z[l]);
+            hist.twisting[k[l]] = tw[l];
+          }
+          mode[m0 + l] = std::uint8_t(o.tensile[l] ? BreakMode::Tensile : o.shear[l] ? BreakMode::Shear : BreakMode::None);
+        }
+      }
+    };
+    if (Kernel::periodic && compute.affine) bridges(std::true_type{});
+    else bridges(std::false_type{});
+    // Added in descending pair order: the two ends merged.
+    const auto add = [&](int m) __attribute__((always_inline)) {
+      const std::size_t k = std::size_t(pair[m]);
+      if (m < nb) {
+        my.worst.offer(ratio[m], k);
+        if (mode[m] != std::uint8_t(BreakMode::None)) [[unlikely]] my.breaks.push_back({k, BreakMode(mode[m])});
+      }
+      const Vec3 fi(F[0][m], F[1][m], F[2][m]);
+      run.add(std::uint32_t(pi[m]), fi, Rot ? Vec3(Ti[0][m], Ti[1][m], Ti[2][m]) : Vec3::Zero());
+      add_pair_to_j<Rot>(out, k, compute.J[k], Boundary && bnd[m], fi,
+                         Rot ? Vec3(Tj[0][m], Tj[1][m], Tj[2][m]) : Vec3::Zero());
+    };
+    int a = 0, b = int(kChunk) - 1;
+    const int b_end = int(kChunk) - 1 - no;
+    while (a < nb || b > b_end) {
+      if (b == b_end || (a < nb && pair[a] > pair[b])) add(a++);
+      else add(b--);
+    }
+    k1 = k0;
+  }
+  run.end();
+}
+
 // The walk: the owned particles' sums start at zero, then take the owned pairs in
 // descending order (boundary pairs: i's share only). Inlined into one entry point per
 // instruction set (walk_pairs below).
-template <bool Rot, class Kernel>
+template <bool Rot, bool Lanes, class Kernel>
 [[gnu::always_inline]] inline void walk_pairs_body(const Kernel& kernel, const ThreadPartition& tp, int tid,
                                                    ThreadResults& my, const PairSlots& out) {
   const Kernel compute = kernel;  // a local copy: see PairKernel
@@ -579,6 +746,14 @@ template <bool Rot, class Kernel>
     // (the last range has no boundary pairs: a loop without their tests)
     if (tid + 1 < tp.threads) walk_batched<Rot, Kernel::friction, true>(compute, kb, ke, is_boundary, my, out);
     else walk_batched<Rot, Kernel::friction, false>(compute, kb, ke, is_boundary, my, out);
+    return;
+  }
+  // AVX2: the intact bridges four per instruction (walk_bonded_batched). The baseline code
+  // keeps the scalar loop: the four lanes on two SSE2 halves ran 6 % slower than it
+  // (docs/BENCHMARKS.md, issue 12 session 11). Both give the same bits.
+  if constexpr (Lanes) {
+    if (tid + 1 < tp.threads) walk_bonded_batched<Rot, true>(compute, kb, ke, is_boundary, my, out);
+    else walk_bonded_batched<Rot, false>(compute, kb, ke, is_boundary, my, out);
     return;
   }
   const auto bonded = [&](auto with_boundary) __attribute__((always_inline)) {
@@ -601,8 +776,9 @@ template <bool Rot, class Kernel>
 }
 
 // The walk compiled twice: for the baseline x86-64 (SSE2) and for AVX2, chosen at run
-// time by kernel_isa() (isa.hpp). AVX2 serves the kernels without bonds, where the batched
-// contact loop then takes four contacts per instruction instead of two (+40-45 %).
+// time by kernel_isa() (isa.hpp). With AVX2 the batched contact loop takes four contacts
+// per instruction instead of two (+40-45 % on the agglomerate), and the intact bridges go
+// four at a time through IntactBridgeLanes (+55 % on the aggregate).
 // `flatten` inlines the whole walk, Eigen's small functions included, into each entry
 // point, so the AVX2 one is AVX2 code throughout and no function compiled for AVX2 is ever
 // called from the baseline one. Both do the same IEEE operations in the same order: four
@@ -612,25 +788,21 @@ template <bool Rot, class Kernel>
 template <bool Rot, class Kernel>
 [[gnu::flatten, gnu::noinline]] void walk_pairs_generic(const Kernel& kernel, const ThreadPartition& tp, int tid,
                                                         ThreadResults& my, const PairSlots& out) {
-  walk_pairs_body<Rot>(kernel, tp, tid, my, out);
+  walk_pairs_body<Rot, false>(kernel, tp, tid, my, out);
 }
 #if POWDEM_HAVE_AVX2_KERNELS
 template <bool Rot, class Kernel>
 [[gnu::flatten, gnu::noinline, gnu::target("avx2")]] void walk_pairs_avx2(const Kernel& kernel,
                                                                           const ThreadPartition& tp, int tid,
                                                                           ThreadResults& my, const PairSlots& out) {
-  walk_pairs_body<Rot>(kernel, tp, tid, my, out);
+  walk_pairs_body<Rot, true>(kernel, tp, tid, my, out);
 }
 #endif
 template <bool Rot, class Kernel>
 inline void walk_pairs(KernelIsa isa, const Kernel& kernel, const ThreadPartition& tp, int tid, ThreadResults& my,
                        const PairSlots& out) {
 #if POWDEM_HAVE_AVX2_KERNELS
-  // (Bonded kernels: the scalar bridge loop ran 3 % slower compiled for AVX2, and a batched
-  // bridge loop vectorised by the compiler 10-25 % slower than the scalar one with either
-  // instruction set (docs/BENCHMARKS.md, issue 12 session 9): the baseline code for them.)
-  if constexpr (!Kernel::bonds)
-    if (isa == KernelIsa::Avx2) return walk_pairs_avx2<Rot>(kernel, tp, tid, my, out);
+  if (isa == KernelIsa::Avx2) return walk_pairs_avx2<Rot>(kernel, tp, tid, my, out);
 #endif
   walk_pairs_generic<Rot>(kernel, tp, tid, my, out);
 }
