@@ -35,6 +35,7 @@
 #include <memory>
 #include <sstream>
 #include <type_traits>
+#include <utility>
 #include <omp.h>
 #include "impl.hpp"
 #include "isa.hpp"
@@ -581,9 +582,10 @@ template <bool Rot, bool Boundary, class Kernel>
   const PairHistory::View& hist = compute.history;
   const lanes::IntactBridgeLanes<Rot> bridge_law{compute.intact.bridge, compute.intact.beta,
                                                  compute.intact.ct_over_cn, compute.h_dt};
-  alignas(64) std::int64_t pair[kChunk], pi[kChunk], pj[kChunk];
+  alignas(64) std::int64_t pair[kChunk], pi[kChunk];
   alignas(64) std::uint8_t bnd[kChunk];
-  alignas(64) double dxs[3][kChunk], d2s[kChunk];
+  alignas(64) double dxs[3][kChunk], d2s[kChunk], ris[kChunk], rjs[kChunk];
+  const Vec3 *vjs[kChunk], *wjs[kChunk];  // a bridge's j: its velocity and spin (its ghost's)
   alignas(64) double F[3][kChunk], Ti[3][kChunk], Tj[3][kChunk], ratio[kChunk];
   alignas(64) std::uint8_t mode[kChunk];
   RunSums<Rot> run{out};
@@ -599,8 +601,11 @@ template <bool Rot, bool Boundary, class Kernel>
         const int m = nb++;
         pair[m] = std::int64_t(k);
         pi[m] = i;
-        pj[m] = j;
         bnd[m] = boundary;
+        ris[m] = compute.Rad[i];
+        rjs[m] = (boundary ? compute.GR : compute.Rad)[j];
+        vjs[m] = &(boundary ? compute.GV : compute.V)[j];
+        wjs[m] = &(boundary ? compute.GW : compute.W)[j];
         for (int c = 0; c < 3; ++c) dxs[c][m] = dx[c];
         d2s[m] = dx.squaredNorm();
         compute.touching[k] = 1;
@@ -626,8 +631,11 @@ template <bool Rot, bool Boundary, class Kernel>
     for (int m = nb; m < ((nb + L - 1) / L) * L; ++m) {
       pair[m] = pair[nb - 1];
       pi[m] = pi[nb - 1];
-      pj[m] = pj[nb - 1];
       bnd[m] = bnd[nb - 1];
+      ris[m] = ris[nb - 1];
+      rjs[m] = rjs[nb - 1];
+      vjs[m] = vjs[nb - 1];
+      wjs[m] = wjs[nb - 1];
       for (int c = 0; c < 3; ++c) dxs[c][m] = dxs[c][nb - 1];
       d2s[m] = d2s[nb - 1];
     }
@@ -635,34 +643,30 @@ template <bool Rot, bool Boundary, class Kernel>
       for (int m0 = 0; m0 < nb; m0 += L) {
         // The lanes' pairs, their ends' data (j: its ghost for a boundary pair) and
         // histories, each field's four values gathered into one vector.
-        std::int64_t k[L];
-        const Vec3 *vi[L], *vj[L], *wi[L], *wj[L];
-        double ri[L], rj[L];
+        const std::int64_t* const k = pair + m0;
+        const Vec3* vi[L];
+        const Vec3* wi[L];
         for (int l = 0; l < L; ++l) {
-          const int m = m0 + l;
-          const bool b = Boundary && bnd[m];
-          k[l] = pair[m];
-          vi[l] = &compute.V[pi[m]];
-          vj[l] = &(b ? compute.GV : compute.V)[pj[m]];
-          wi[l] = &compute.W[pi[m]];
-          wj[l] = &(b ? compute.GW : compute.W)[pj[m]];
-          ri[l] = compute.Rad[pi[m]];
-          rj[l] = (b ? compute.GR : compute.Rad)[pj[m]];
+          vi[l] = &compute.V[pi[m0 + l]];
+          wi[l] = &compute.W[pi[m0 + l]];
         }
+        const Vec3* const* const vj = vjs + m0;
+        const Vec3* const* const wj = wjs + m0;
         const auto gather = [](const auto& value) __attribute__((always_inline)) {
-          return V{value(0), value(1), value(2), value(3)};
+          return [&]<std::size_t... l>(std::index_sequence<l...>) __attribute__((always_inline)) {
+            return V{value(int(l))...};
+          }(std::make_index_sequence<lanes::kLanes>{});
         };
         const auto gather3 = [&](const auto& vec) __attribute__((always_inline)) {
           return V3{gather([&](int l) { return vec(l)[0]; }), gather([&](int l) { return vec(l)[1]; }),
                     gather([&](int l) { return vec(l)[2]; })};
         };
-        static_assert(L == 4);
         lanes::BridgeIn in;
         in.dx = {*reinterpret_cast<const V*>(&dxs[0][m0]), *reinterpret_cast<const V*>(&dxs[1][m0]),
                  *reinterpret_cast<const V*>(&dxs[2][m0])};
         in.d2 = *reinterpret_cast<const V*>(&d2s[m0]);
-        in.ri = gather([&](int l) { return ri[l]; });
-        in.rj = gather([&](int l) { return rj[l]; });
+        in.ri = *reinterpret_cast<const V*>(&ris[m0]);
+        in.rj = *reinterpret_cast<const V*>(&rjs[m0]);
         in.vi = gather3([&](int l) -> const Vec3& { return *vi[l]; });
         in.vj = gather3([&](int l) -> const Vec3& { return *vj[l]; });
         V3 thT{};
