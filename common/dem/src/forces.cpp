@@ -30,6 +30,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <limits>
 #include <memory>
@@ -37,6 +38,9 @@
 #include <type_traits>
 #include <utility>
 #include <omp.h>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 #include "impl.hpp"
 #include "isa.hpp"
 #include "bridge_lanes.hpp"
@@ -46,6 +50,29 @@
 namespace powdem::dem {
 
 namespace {
+// The ghosts (ThreadPartition) are written by their owner and read by another core: a
+// plain store must first take the line back from the reader's cache (a round trip between
+// the cores, ~300 ns on this host when its vCPUs are far apart), so the owner's kick ran
+// 1.7x slower per particle than the other thread's. A non-temporal store (movnti) writes
+// without that wait; the reader then takes the lines from memory in its sequential copy
+// (issue 12 session 11: two threads +2 % on the agglomerate, docs/BENCHMARKS.md).
+// Followed by an sfence before the barrier that publishes them.
+[[gnu::always_inline]] inline void stream_store(Vec3& dst, const Vec3& src) {
+#if defined(__SSE2__)
+  for (int c = 0; c < 3; ++c) {
+    long long bits;
+    std::memcpy(&bits, &src[c], sizeof bits);
+    _mm_stream_si64(reinterpret_cast<long long*>(&dst[c]), bits);
+  }
+#else
+  dst = src;
+#endif
+}
+inline void stream_fence() {
+#if defined(__SSE2__)
+  _mm_sfence();
+#endif
+}
 struct Worst {
   double ratio = 0.0;
   std::size_t pair = std::numeric_limits<std::size_t>::max();
@@ -90,7 +117,9 @@ struct alignas(64) ThreadResults {  // (a cache line of its own per thread)
 
 // Estimated cost of the work items of a step, in units of about 25 instructions (callgrind,
 // issue 12: ~390 instructions per contact, ~580 per intact bridge, ~25 per pair out of
-// contact, ~265 per particle for the kicks, drift, platens and guards).
+// contact, ~265 per particle for the kicks, drift, platens and guards). With AVX2 (four
+// contacts, or four bridges, per instruction) the ratio of a bridge to a contact stays
+// about the same: ~28 against ~17 ns one thread on the shared sample (session 11).
 namespace {
 constexpr double kFarPairCost = 1.0, kContactCost = 16.0, kBridgeCost = 24.0, kParticleCost = 10.0;
 // What crosses cores, beyond the arithmetic: a boundary pair (its j's ghost read, its slot
@@ -982,10 +1011,11 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     ThreadPartition& tp = partition;
     for (std::size_t g = tp.receiver_begin[std::size_t(tid)]; g < tp.receiver_begin[std::size_t(tid) + 1]; ++g) {
       const std::uint32_t q = tp.receivers[g];
-      tp.ghost_x[g] = p.x[q];
-      tp.ghost_v[g] = p.v[q];
-      if constexpr (Rot) tp.ghost_w[g] = p.w[q];
+      stream_store(tp.ghost_x[g], p.x[q]);
+      stream_store(tp.ghost_v[g], p.v[q]);
+      if constexpr (Rot) stream_store(tp.ghost_w[g], p.w[q]);
     }
+    stream_fence();  // (every call is followed by a barrier)
   };
   const bool timing = time_phases;
   std::vector<PhaseSlot> phase(timing ? std::size_t(nth) : 0);
