@@ -7,6 +7,9 @@
 # adaptive (the engine's default: it may run steps on fewer threads when it measures that to
 # be faster), each without and with --background-load (a child process keeps one core busy).
 # Median of REPEATS runs, the configurations alternated; the load average is printed.
+# Beside each run's overall rate, the rate at its median step and its stalled steps (over
+# 10x the median: the host holding a vCPU for milliseconds, which stops both threads of a
+# two-thread run; powdem-bench --json): the engine's steady rate, apart from the host.
 # A control row per scene, "2 x 1 independent": two one-thread runs started together as two
 # processes that share nothing, their rates summed. That is what the machine gives two
 # cores with no synchronisation at all: the ceiling of any two-thread speed-up here (on a
@@ -22,28 +25,31 @@ sample="$here/lammps/agglomerate_5000.txt"
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 configs=("1 fixed" "2 fixed" "2 adaptive")
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "| sample | scene | background load | threads | policy | particle-steps/s (median of $repeats) | min | max | steps per thread count (last run) |"
-echo "|---|---|---|---|---|---|---|---|---|"
+echo "| sample | scene | background load | threads | policy | particle-steps/s (median of $repeats) | min | max | at the median step (median of $repeats) | stalled steps (sum) | steps per thread count (last run) |"
+echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for src in shared own; do
 if [ "$src" = shared ]; then sample_args=(--sample "$sample"); else sample_args=(); fi
 for scene in agglomerate aggregate; do
   for bg in "" "--background-load"; do
     # (the own sample's background-load rows: the shared sample's show the fallback)
     if [ "$src" = own ] && [ -n "$bg" ]; then continue; fi
-    declare -A vals=() used=()
+    declare -A vals=() used=() at_median=() stalls=()
     for _ in $(seq "$repeats"); do
       for c in "${configs[@]}"; do
         set -- $c
         out=$("$bench" --scene "$scene" --threads "$1" --thread-policy "$2" --steps "$steps" "${sample_args[@]}" $bg --json)
         vals[$c]+="$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])') "
         used[$c]=$(echo "$out" | python3 -c 'import json,sys; print(json.dumps(json.load(sys.stdin)["threads_used"]).replace(" ", ""))')
+        at_median[$c]+="$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second_at_median_step"])') "
+        stalls[$c]=$(( ${stalls[$c]:-0} + $(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["stalled_steps"])') ))
       done
     done
     for c in "${configs[@]}"; do
       set -- $c
       v=$(printf '%s\n' ${vals[$c]})
-      printf '| %s | %s | %s | %s | %s | %.3g | %.3g | %.3g | %s |\n' "$src" "$scene" "$([ -n "$bg" ] && echo yes || echo no)" "$1" "$2" \
-        "$(echo "$v" | median)" "$(echo "$v" | sort -g | head -1)" "$(echo "$v" | sort -g | tail -1)" "${used[$c]}"
+      printf '| %s | %s | %s | %s | %s | %.3g | %.3g | %.3g | %.3g | %s | %s |\n' "$src" "$scene" "$([ -n "$bg" ] && echo yes || echo no)" "$1" "$2" \
+        "$(echo "$v" | median)" "$(echo "$v" | sort -g | head -1)" "$(echo "$v" | sort -g | tail -1)" \
+        "$(printf '%s\n' ${at_median[$c]} | median)" "${stalls[$c]}" "${used[$c]}"
     done
   done
 done
@@ -59,7 +65,7 @@ for scene in agglomerate aggregate; do
     v+="$(python3 -c 'import sys; print(float(sys.argv[1]) + float(sys.argv[2]))' "$(pss "$tmp/a.json")" "$(pss "$tmp/b.json")") "
   done
   v=$(printf '%s\n' $v)
-  printf '| shared | %s | no | 2 x 1 | independent processes (sum) | %.3g | %.3g | %.3g | - |\n' "$scene" \
+  printf '| shared | %s | no | 2 x 1 | independent processes (sum) | %.3g | %.3g | %.3g | - | - | - |\n' "$scene" \
     "$(echo "$v" | median)" "$(echo "$v" | sort -g | head -1)" "$(echo "$v" | sort -g | tail -1)"
 done
 rm -rf "$tmp"
