@@ -127,9 +127,9 @@ void expect_same_bits(const Snapshot& a, const Snapshot& b, const std::string& w
     ASSERT_EQ(a.w[i], b.w[i]) << what << ": particle " << i;
   }
 }
-Snapshot run_with_threads(int threads, dem::Physics ph) {
+Snapshot run_with_threads(int threads, dem::Physics ph, double spacing = 1.98) {
   omp_set_num_threads(threads);
-  auto s = test::cluster(8, ph, 50e-9, 11, 1.98, 5.0);
+  auto s = test::cluster(8, ph, 50e-9, 11, spacing, 5.0);
   s.run(1500);
   omp_set_num_threads(2);
   return {s.particles().x, s.particles().f, s.particles().w, s.break_log().size()};
@@ -211,6 +211,9 @@ TEST(Determinism, SameBitsWithEveryInstructionSet) {
       {"aggregate", [] { return run_with_threads(1, dem::Physics{true, true, true, true}); }},
       {"aggregate, two threads", [] { return run_with_threads(2, dem::Physics{true, true, true, true}); }},
       {"aggregate, no rotation", [] { return run_with_threads(1, dem::Physics{true, true, true, false}); }},
+      // (a dense lattice: nearly every listed pair touches, so the walk's chunks are full of
+      // bridges and contacts, the two ends of its staging arrays meeting)
+      {"aggregate, every pair touching", [] { return run_with_threads(1, dem::Physics{true, true, true, true}, 1.9); }},
       {"aggregate in a periodic cell under strain", [] { return run_periodic_cell(2, true); }},
       {"repulsive, no rotation", [] { return run_with_threads(1, dem::Physics{false, true, false, false}); }},
       {"Hertz only", [] { return run_with_threads(1, dem::Physics{false, false, false, false}); }},

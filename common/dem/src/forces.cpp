@@ -599,7 +599,7 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
 // time (bridge_lanes.hpp: the scalar arithmetic lane by lane, bitwise the same results);
 // a last scalar pass adds everything to the particles in descending pair order, as the
 // scalar path does. Bridges fill the chunk's arrays from the front, [0, nb), the other
-// pairs in contact from the back, [kChunk - no, kChunk), both in descending pair order.
+// pairs in contact from the back, [kSlots - no, kSlots), both in descending pair order.
 template <bool Rot, bool Boundary, class Kernel>
 [[gnu::always_inline]] inline void walk_bonded_batched(const Kernel& compute, std::size_t kb, std::size_t ke,
                                                        const std::uint8_t* is_boundary, ThreadResults& my,
@@ -608,15 +608,18 @@ template <bool Rot, bool Boundary, class Kernel>
   using lanes::V3;
   constexpr int L = lanes::kLanes;
   constexpr std::size_t kChunk = 128;
+  // The staging arrays hold a chunk and the last group's spare lanes: the bridges' end,
+  // padded to whole groups, stays clear of the other pairs' end, which starts at kSlots - 1.
+  constexpr int kSlots = int(kChunk) + L;
   const PairHistory::View& hist = compute.history;
   const lanes::IntactBridgeLanes<Rot> bridge_law{compute.intact.bridge, compute.intact.beta,
                                                  compute.intact.ct_over_cn, compute.h_dt};
-  alignas(64) std::int64_t pair[kChunk], pi[kChunk];
-  alignas(64) std::uint8_t bnd[kChunk];
-  alignas(64) double dxs[3][kChunk], d2s[kChunk], ris[kChunk], rjs[kChunk];
-  const Vec3 *vjs[kChunk], *wjs[kChunk];  // a bridge's j: its velocity and spin (its ghost's)
-  alignas(64) double F[3][kChunk], Ti[3][kChunk], Tj[3][kChunk], ratio[kChunk];
-  alignas(64) std::uint8_t mode[kChunk];
+  alignas(64) std::int64_t pair[kSlots], pi[kSlots];
+  alignas(64) std::uint8_t bnd[kSlots];
+  alignas(64) double dxs[3][kSlots], d2s[kSlots], ris[kSlots], rjs[kSlots];
+  const Vec3 *vjs[kSlots], *wjs[kSlots];  // a bridge's j: its velocity and spin (its ghost's)
+  alignas(64) double F[3][kSlots], Ti[3][kSlots], Tj[3][kSlots], ratio[kSlots];
+  alignas(64) std::uint8_t mode[kSlots];
   RunSums<Rot> run{out};
   for (std::size_t k1 = ke; k1 > kb;) {
     const std::size_t k0 = k1 - std::min(kChunk, k1 - kb);
@@ -645,7 +648,7 @@ template <bool Rot, bool Boundary, class Kernel>
         if (boundary) [[unlikely]] clear_slot(out, k);
         continue;
       }
-      const int m = int(kChunk) - 1 - no++;
+      const int m = kSlots - 1 - no++;
       pair[m] = std::int64_t(k);
       pi[m] = i;
       bnd[m] = boundary;
@@ -750,8 +753,8 @@ template <bool Rot, bool Boundary, class Kernel>
       add_pair_to_j<Rot>(out, k, compute.J[k], Boundary && bnd[m], fi,
                          Rot ? Vec3(Tj[0][m], Tj[1][m], Tj[2][m]) : Vec3::Zero());
     };
-    int a = 0, b = int(kChunk) - 1;
-    const int b_end = int(kChunk) - 1 - no;
+    int a = 0, b = kSlots - 1;
+    const int b_end = kSlots - 1 - no;
     while (a < nb || b > b_end) {
       if (b == b_end || (a < nb && pair[a] > pair[b])) add(a++);
       else add(b--);
