@@ -9,8 +9,8 @@
 // Eigen's 3-vector sums (dot, squaredNorm) add a0 b0 + (a1 b1 + a2 b2) (EIGEN_DONT_VECTORIZE,
 // its unrolled reduction halves the range), its cross product is (a1 b2 - a2 b1, a2 b0 -
 // a0 b2, a0 b1 - a1 b0), and its branches are lane selects here. No fused multiply-add
-// (-ffp-contract=off): the baseline code (two SSE2 instructions per operation) and the
-// AVX2 one (one) give the same bits (test Determinism.SameBitsWithEveryInstructionSet).
+// (-ffp-contract=off). The lanes run in the AVX2 code; the baseline code keeps the scalar
+// bridge loop, and both give the same bits (test Determinism.SameBitsWithEveryInstructionSet).
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -80,8 +80,9 @@ struct BridgeOut {
   M tensile, shear;  // the break check of Eq. 7 (tensile first)
 };
 
-// The intact bridge of IntactBridge<Rot> and PairKernel (Bond, no cell's affine field:
-// `affine` false, or the Per kernels' strain rate given in sr).
+// The intact bridge of IntactBridge<Rot> and PairKernel<..., Bond = true, Rot, ...>.
+// Affine: a periodic cell's affine velocity field is on (PairKernel::affine), its strain
+// rate in sr (diagonal).
 template <bool Rot>
 struct IntactBridgeLanes {
   SolidBridge bridge;
