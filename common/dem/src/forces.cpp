@@ -473,6 +473,23 @@ template <bool Rot>
   out.received_T[e].setZero();
 }
 
+// A chunk's staged entries, added in descending pair order: those at the front, [0, nf),
+// and at the back, [end - nback, end), each in descending pair order from its start, merged.
+// add(m, from_back).
+template <class Add>
+[[gnu::always_inline]] inline void merge_descending(const std::int64_t* pair, int nf, int end, int nback, const Add& add) {
+  if (nback == 0) {
+    for (int m = 0; m < nf; ++m) add(m, false);
+    return;
+  }
+  int a = 0, b = end - 1;
+  const int b_end = end - 1 - nback;
+  while (a < nf || b > b_end) {
+    if (b == b_end || (a < nf && pair[a] > pair[b])) add(a++, false);
+    else add(b--, true);
+  }
+}
+
 // The walk without bonds, batched: the owned pairs in chunks of kChunk, from the last
 // down. In each chunk a scalar pass finds the pairs in contact (and clears the others); a
 // loop over those contacts computes their forces, which the compiler vectorises (two
@@ -577,16 +594,7 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
       add_pair_to_j<Rot>(out, k, std::uint32_t(pj[m]), boundary, fi,
                          Rot ? Vec3(Tj[0][m], Tj[1][m], Tj[2][m]) : Vec3::Zero());
     };
-    if (nb == 0) {
-      for (int m = 0; m < nc; ++m) add(m, false);
-    } else {
-      int a = 0, b = int(kChunk) - 1;
-      const int b_end = int(kChunk) - 1 - nb;
-      while (a < nc || b > b_end) {
-        if (b == b_end || (a < nc && pair[a] > pair[b])) add(a++, false);
-        else add(b--, true);
-      }
-    }
+    merge_descending(pair, nc, int(kChunk), nb, add);
     k1 = k0;
   }
   run.end();
@@ -742,7 +750,7 @@ template <bool Rot, bool Boundary, class Kernel>
     if (Kernel::periodic && compute.affine) bridges(std::true_type{});
     else bridges(std::false_type{});
     // Added in descending pair order: the two ends merged.
-    const auto add = [&](int m) __attribute__((always_inline)) {
+    const auto add = [&](int m, bool) __attribute__((always_inline)) {
       const std::size_t k = std::size_t(pair[m]);
       if (m < nb) {
         my.worst.offer(ratio[m], k);
@@ -753,12 +761,7 @@ template <bool Rot, bool Boundary, class Kernel>
       add_pair_to_j<Rot>(out, k, compute.J[k], Boundary && bnd[m], fi,
                          Rot ? Vec3(Tj[0][m], Tj[1][m], Tj[2][m]) : Vec3::Zero());
     };
-    int a = 0, b = kSlots - 1;
-    const int b_end = kSlots - 1 - no;
-    while (a < nb || b > b_end) {
-      if (b == b_end || (a < nb && pair[a] > pair[b])) add(a++);
-      else add(b--);
-    }
+    merge_descending(pair, nb, kSlots, no, add);
     k1 = k0;
   }
   run.end();
