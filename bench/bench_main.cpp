@@ -133,6 +133,7 @@ int main(int argc, char** argv) {
   double wall = 0.0;
   std::map<int, long long> threads_used;  // steps per thread count
   std::vector<std::pair<double, int>> step_times;
+  std::vector<char> rebuilt;  // per timed step: a neighbour rebuild happened in it
   pid_t busy = -1;
   try {
     sys.run(50);  // warm-up: first neighbour build, caches
@@ -147,12 +148,16 @@ int main(int argc, char** argv) {
     if (phase_times) sys.set_phase_timing(true);
     CALLGRIND_START_INSTRUMENTATION;
     step_times.reserve(std::size_t(steps));
+    rebuilt.reserve(std::size_t(steps));
     const auto t0 = std::chrono::steady_clock::now();
     auto t = t0;
+    long long builds = sys.rebuild_count();
     for (long long k = 0; k < steps; ++k) {  // (a clock read per step: ~25 ns of a >= 100 us step)
       sys.step();
       const auto t1 = std::chrono::steady_clock::now();
       step_times.emplace_back(std::chrono::duration<double>(t1 - t).count(), sys.threads_last_step());
+      rebuilt.push_back(sys.rebuild_count() != builds);
+      builds = sys.rebuild_count();
       t = t1;
       ++threads_used[sys.threads_last_step()];
     }
@@ -170,21 +175,27 @@ int main(int argc, char** argv) {
     for (std::size_t k = 0; k < step_times.size(); ++k) std::fprintf(f, "%zu %.9g %d\n", k, step_times[k].first, step_times[k].second);
     std::fclose(f);
   }
-  // The median step and the stalls: steps over 10x the median (a neighbour rebuild takes
-  // 2-3x). On this VM a vCPU is sometimes held by the host for 4-8 ms at a time; with two
-  // threads every such hold stops both (the other waits at the next barrier), so a run's
-  // overall rate scatters by +-20 % while its median step does not. Both are reported.
+  // The median step, the rebuild steps, and the stalls: steps without a rebuild that took
+  // over 10x the median. On this VM a vCPU is sometimes held by the host for 4-8 ms at a
+  // time; with two threads every such hold stops both (the other waits at the next
+  // barrier), so a run's overall rate scatters by +-20 % while its median step does not.
+  // Both are reported.
   std::vector<double> sorted_steps;
   for (const auto& st : step_times) sorted_steps.push_back(st.first);
   std::sort(sorted_steps.begin(), sorted_steps.end());
   const double median_step = sorted_steps.empty() ? 0.0 : sorted_steps[sorted_steps.size() / 2];
-  long long stalls = 0;
-  double stalled = 0.0;
-  for (const double st : sorted_steps)
-    if (st > 10.0 * median_step) {
+  long long stalls = 0, rebuild_steps = 0;
+  double stalled = 0.0, rebuild_seconds = 0.0;
+  for (std::size_t k = 0; k < step_times.size(); ++k) {
+    const double st = step_times[k].first;
+    if (rebuilt[k]) {
+      ++rebuild_steps;
+      rebuild_seconds += st;
+    } else if (st > 10.0 * median_step) {
       ++stalls;
       stalled += st - median_step;
     }
+  }
   nlohmann::json used = nlohmann::json::object();
   for (const auto& [t, n] : threads_used) used[std::to_string(t)] = n;
   int contacts = 0;
@@ -199,7 +210,8 @@ int main(int argc, char** argv) {
                       {"order", sample_file.empty() ? "cut_sample" : file_order ? "file" : "spatial"},
                       {"median_step_seconds", median_step},
                       {"particle_steps_per_second_at_median_step", median_step > 0.0 ? double(n) / median_step : 0.0},
-                      {"stalled_steps", stalls}, {"stalled_seconds", stalled}};
+                      {"stalled_steps", stalls}, {"stalled_seconds", stalled},
+                      {"rebuild_steps", rebuild_steps}, {"rebuild_step_seconds", rebuild_seconds}};
   std::string phase_table;
   if (phase_times) {
     // microseconds per timed step, per thread and phase
@@ -227,9 +239,9 @@ int main(int argc, char** argv) {
   }
   if (as_json) std::printf("%s\n", j.dump().c_str());
   else std::printf("%s: %zu particles x %lld steps, %d threads, %s kernel: %.3f s, %.3g particle-steps/s "
-                   "(median step %.1f us: %.3g; %lld stalled steps, %.1f ms)\n%s",
+                   "(median step %.1f us: %.3g; %lld rebuild steps, %.1f ms; %lld stalled steps, %.1f ms)\n%s",
                    scene_name.c_str(), n, steps, threads, isa.c_str(), wall, double(n) * double(steps) / wall,
-                   median_step * 1e6, median_step > 0.0 ? double(n) / median_step : 0.0, stalls, stalled * 1e3,
-                   phase_table.c_str());
+                   median_step * 1e6, median_step > 0.0 ? double(n) / median_step : 0.0, rebuild_steps,
+                   rebuild_seconds * 1e3, stalls, stalled * 1e3, phase_table.c_str());
   return 0;
 }

@@ -186,7 +186,7 @@ TEST(Fuzz, RunningWorkerSurvivesAHostileCoordinator) {
         const auto ack = proto::Envelope{Command::Reply, m->envelope->job, {{"ack", m->envelope->body.value("replica", 0LL)}, {"stored", false}}};
         proto::send_to(router, peer, ack);
       }
-    if (i % 50 == 49) ASSERT_TRUE(worker.running()) << read_file(dir.file("worker.log"));
+    if (i % 50 == 49) { ASSERT_TRUE(worker.running()) << read_file(dir.file("worker.log")); }
   }
   // Still alive and still speaking the protocol: a well-formed WORK whose spec cannot run is
   // answered with its FAILED, then READY.

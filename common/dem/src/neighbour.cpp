@@ -90,7 +90,13 @@ void System::Impl::build_candidates(int tid, int nt) {
   const auto& cell_of = scratch.cell_of;
   const auto& start = scratch.start;
   const auto& sorted = scratch.sorted;
-  // Neighbour cells of each cell, without duplicates (small periodic grids).
+  // Neighbour cells of each cell, without duplicates (small periodic grids: with fewer
+  // than 3 cells along a periodic axis, two offsets wrap to the same cell).
+  const bool may_repeat = [&] {
+    for (int k = 0; k < 3; ++k)
+      if (domain.periodic[k] && g.n[k] < 3) return true;
+    return false;
+  }();
   auto neighbours = [&](int c, std::array<int, 27>& out) {
     const int cx = c % g.n[0], cy = (c / g.n[0]) % g.n[1], cz = c / (g.n[0] * g.n[1]);
     int cnt = 0;
@@ -107,7 +113,7 @@ void System::Impl::build_candidates(int tid, int nt) {
           }
           if (!ok) continue;
           const int id = (q[2] * g.n[1] + q[1]) * g.n[0] + q[0];
-          if (std::find(out.begin(), out.begin() + cnt, id) == out.begin() + cnt) out[cnt++] = id;
+          if (!may_repeat || std::find(out.begin(), out.begin() + cnt, id) == out.begin() + cnt) out[cnt++] = id;
         }
     return cnt;
   };
@@ -116,9 +122,13 @@ void System::Impl::build_candidates(int tid, int nt) {
   auto& out = scratch.local[std::size_t(tid)];
   std::vector<std::uint32_t> js;
   std::array<int, 27> nb{};
+  int cell = -1, cnt = 0;  // the last particle's cell and its neighbours (particles come in spatial order)
   for (std::size_t i = b; i < e; ++i) {
     js.clear();
-    const int cnt = neighbours(cell_of[i], nb);
+    if (cell_of[i] != cell) {
+      cell = cell_of[i];
+      cnt = neighbours(cell, nb);
+    }
     for (int q = 0; q < cnt; ++q) {
       for (int s = start[std::size_t(nb[q])]; s < start[std::size_t(nb[q]) + 1]; ++s) {
         const std::uint32_t j = sorted[std::size_t(s)];
