@@ -106,4 +106,49 @@ TEST(StrainRateRebuild, TallCompactingCellMissesNoContactAndRebuildsLessThanTheR
   EXPECT_LT(3 * rebuilds, raw_rebuilds);
 }
 
+// The Verlet list holds exactly the pairs closer than r_i + r_j + skin (minimum images),
+// counted by brute force over all pairs: in open space, in a periodic cell of many cells,
+// and in one with only two cells along an axis (where two neighbour offsets wrap to the
+// same cell and the build must not count its particles twice).
+TEST(NeighbourList, HoldsExactlyThePairsWithinTheCutoff) {
+  const double R = 50e-9, skin = 0.2 * R;
+  const double cut = 2.0 * 1.05 * R + skin;  // the build's cell size: 2 r_max + skin
+  struct Case {
+    const char* name;
+    Vec3 L;
+    bool periodic;
+  };
+  for (const Case& c : {Case{"open", Vec3(1.2e-6, 1.2e-6, 1.2e-6), false},
+                        Case{"periodic", Vec3(1.2e-6, 1.2e-6, 1.2e-6), true},
+                        Case{"periodic, two cells along z", Vec3(1.2e-6, 1.2e-6, 2.5 * cut), true}}) {
+    std::mt19937_64 gen(5);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<Vec3> x;
+    std::vector<double> r;
+    for (int k = 0; k < 600; ++k) {  // a gas (overlaps allowed: only the geometry counts)
+      x.emplace_back(u(gen) * c.L[0], u(gen) * c.L[1], u(gen) * c.L[2]);
+      r.push_back(R * (1.0 + 0.1 * (u(gen) - 0.5)));
+    }
+    std::size_t want = 0;
+    for (std::size_t i = 0; i < x.size(); ++i)
+      for (std::size_t j = i + 1; j < x.size(); ++j) {
+        Vec3 dx = x[j] - x[i];
+        if (c.periodic)
+          for (int k = 0; k < 3; ++k) dx[k] -= c.L[k] * std::round(dx[k] / c.L[k]);
+        const double rc = r[i] + r[j] + skin;
+        want += dx.squaredNorm() < rc * rc;
+      }
+    dem::Domain dom;
+    dom.lo = Vec3::Zero();
+    dom.hi = c.L;
+    dom.periodic = {c.periodic, c.periodic, c.periodic};
+    dem::Guards guards;
+    guards.max_overlap = 1e9;
+    dem::System s(dem::Particles::spheres(x, r, 6000.0, 1.0), dom, dem::Material{}, dem::Physics{}, skin, guards);
+    s.evaluate();
+    EXPECT_GT(want, 300u) << c.name;
+    EXPECT_EQ(s.pair_count(), want) << c.name;
+  }
+}
+
 }  // namespace

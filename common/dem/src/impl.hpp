@@ -105,6 +105,11 @@ struct NeighbourScratch {
   std::vector<int> cell_of, start;
   std::vector<std::uint32_t> sorted;
   std::vector<std::vector<std::uint64_t>> local;  // candidate keys per thread chunk
+  // The merged list and history under construction, then the previous build's: kept from
+  // one build to the next so that a build writes into memory it already has (fresh
+  // allocations of a few MB cost a page fault per 4 kB at every build).
+  std::vector<std::uint32_t> merged_i, merged_j;
+  PairHistory merged_history;
 };
 
 // One platen's contacts, per particle: Mindlin history and the last results.

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <utility>
 #include <omp.h>
 #include "impl.hpp"
 
@@ -129,15 +130,26 @@ void System::Impl::build_candidates(int tid, int nt) {
       cell = cell_of[i];
       cnt = neighbours(cell, nb);
     }
+    // Every candidate is tested and appended without a branch (written, then kept or
+    // overwritten): j > i and the distance test are each true for an unpredictable share of
+    // the candidates (~50 % and ~15 %), and their mispredicted branches were most of the
+    // build's time.
+    std::size_t room = 0;
+    for (int q = 0; q < cnt; ++q) room += std::size_t(start[std::size_t(nb[q]) + 1] - start[std::size_t(nb[q])]);
+    js.resize(room);
+    std::size_t kept = 0;
+    const Vec3 xi = particles.x[i];
+    const double ri = particles.r[i];
     for (int q = 0; q < cnt; ++q) {
       for (int s = start[std::size_t(nb[q])]; s < start[std::size_t(nb[q]) + 1]; ++s) {
         const std::uint32_t j = sorted[std::size_t(s)];
-        if (j <= i) continue;
-        const Vec3 d = per ? domain.separation(particles.x[i], particles.x[j]) : Vec3(particles.x[j] - particles.x[i]);
-        const double rc = particles.r[i] + particles.r[j] + skin;
-        if (d.squaredNorm() < rc * rc) js.push_back(j);
+        const Vec3 d = per ? domain.separation(xi, particles.x[j]) : Vec3(particles.x[j] - xi);
+        const double rc = ri + particles.r[j] + skin;
+        js[kept] = j;
+        kept += std::size_t((j > i) & (d.squaredNorm() < rc * rc));
       }
     }
+    js.resize(kept);
     std::sort(js.begin(), js.end());
     for (auto j : js) out.push_back((std::uint64_t(i) << 32) | j);
   }
@@ -147,14 +159,18 @@ void System::Impl::build_candidates(int tid, int nt) {
 void System::Impl::build_end() {
   auto& local = scratch.local;
   // Merge with the old list: carry history by key, keep every bonded pair.
-  PairList merged;
-  PairHistory merged_history;
+  auto& merged_i = scratch.merged_i;
+  auto& merged_j = scratch.merged_j;
+  PairHistory& merged_history = scratch.merged_history;
+  merged_i.clear();
+  merged_j.clear();
   merged_history.bonds = physics.bonds;
+  merged_history.clear();
   std::size_t total = 0;
   for (auto& l : local) total += l.size();
-  merged.i.reserve(total); merged.j.reserve(total); merged_history.reserve(total);
+  merged_i.reserve(total); merged_j.reserve(total); merged_history.reserve(total);
   auto push_old = [&](std::size_t k) {
-    merged.i.push_back(pairs.i[k]); merged.j.push_back(pairs.j[k]);
+    merged_i.push_back(pairs.i[k]); merged_j.push_back(pairs.j[k]);
     merged_history.push_from(history, k);
   };
   std::size_t ko = 0;
@@ -166,15 +182,15 @@ void System::Impl::build_end() {
         ++ko;
       }
       if (ko < nold && pairs.key(ko) == key) { push_old(ko); ++ko; continue; }
-      merged.i.push_back(std::uint32_t(key >> 32)); merged.j.push_back(std::uint32_t(key & 0xffffffffu));
+      merged_i.push_back(std::uint32_t(key >> 32)); merged_j.push_back(std::uint32_t(key & 0xffffffffu));
       merged_history.push_new();
     }
   }
   for (; ko < nold; ++ko)
     if (history.bonded(ko)) push_old(ko);
 
-  pairs.i.swap(merged.i); pairs.j.swap(merged.j);
-  history = std::move(merged_history);
+  pairs.i.swap(merged_i); pairs.j.swap(merged_j);
+  std::swap(history, merged_history);  // (the old list's memory is the next build's)
   const std::size_t np = pairs.size();
   pairs.force_on_i.assign(np, Vec3::Zero());
   pairs.touching.assign(np, 0);

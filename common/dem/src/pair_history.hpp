@@ -55,6 +55,10 @@ struct PairHistory {
   }
 
   std::size_t size() const { return tangential.size(); }
+  // No pairs; the arrays keep their memory.
+  void clear() {
+    for_each_field([&](auto field) { (this->*field).clear(); });
+  }
   void reserve(std::size_t n) {
     for_each_field([&](auto field) { (this->*field).reserve(n); });
   }
