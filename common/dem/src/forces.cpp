@@ -660,8 +660,7 @@ template <bool Rot, bool Boundary, class Kernel>
       pair[m] = std::int64_t(k);
       pi[m] = i;
       bnd[m] = boundary;
-      mode[m] = std::uint8_t(BreakMode::None);
-      ratio[m] = 0.0;  // (offered by the scalar kernel)
+      // (its guard ratio is offered and its break, if any, found by the scalar kernel)
       for (int c = 0; c < 3; ++c) {
         F[c][m] = Fi[c];
         if constexpr (Rot) { Ti[c][m] = Tpi[c]; Tj[c][m] = Tpj[c]; }
@@ -750,9 +749,9 @@ template <bool Rot, bool Boundary, class Kernel>
     if (Kernel::periodic && compute.affine) bridges(std::true_type{});
     else bridges(std::false_type{});
     // Added in descending pair order: the two ends merged.
-    const auto add = [&](int m, bool) __attribute__((always_inline)) {
+    const auto add = [&](int m, bool from_back) __attribute__((always_inline)) {
       const std::size_t k = std::size_t(pair[m]);
-      if (m < nb) {
+      if (!from_back) {  // a bridge of the lanes
         my.worst.offer(ratio[m], k);
         if (mode[m] != std::uint8_t(BreakMode::None)) [[unlikely]] my.breaks.push_back({k, BreakMode(mode[m])});
       }

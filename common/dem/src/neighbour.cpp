@@ -123,19 +123,21 @@ void System::Impl::build_candidates(int tid, int nt) {
   auto& out = scratch.local[std::size_t(tid)];
   std::vector<std::uint32_t> js;
   std::array<int, 27> nb{};
-  int cell = -1, cnt = 0;  // the last particle's cell and its neighbours (particles come in spatial order)
+  // The last particle's cell, its neighbour cells and how many particles they hold
+  // (particles come in spatial order: runs of particles share a cell).
+  int cell = -1, cnt = 0;
+  std::size_t room = 0;
   for (std::size_t i = b; i < e; ++i) {
-    js.clear();
     if (cell_of[i] != cell) {
       cell = cell_of[i];
       cnt = neighbours(cell, nb);
+      room = 0;
+      for (int q = 0; q < cnt; ++q) room += std::size_t(start[std::size_t(nb[q]) + 1] - start[std::size_t(nb[q])]);
     }
     // Every candidate is tested and appended without a branch (written, then kept or
     // overwritten): j > i and the distance test are each true for an unpredictable share of
     // the candidates (~50 % and ~15 %), and their mispredicted branches were most of the
     // build's time.
-    std::size_t room = 0;
-    for (int q = 0; q < cnt; ++q) room += std::size_t(start[std::size_t(nb[q]) + 1] - start[std::size_t(nb[q])]);
     js.resize(room);
     std::size_t kept = 0;
     const Vec3 xi = particles.x[i];
