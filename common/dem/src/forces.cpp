@@ -213,11 +213,40 @@ void System::Impl::partition_threads(int threads) {
   tp.in_start.assign(N + 1, 0);
   for (std::uint32_t k : boundary) ++tp.in_start[pairs.j[k] + 1];
   for (std::size_t p = 0; p < N; ++p) tp.in_start[p + 1] += tp.in_start[p];
+  const std::size_t nb = boundary.size();
+  std::vector<std::uint32_t> pair_of(nb);  // entry e -> its pair
+  {
+    std::vector<std::uint32_t> fill(tp.in_start.begin() + 1, tp.in_start.end());
+    for (std::uint32_t k : boundary) pair_of[--fill[pairs.j[k]]] = k;
+  }
+  // The slots grouped by writer (the range of the pair's i), entries in order within a group.
+  std::vector<std::size_t> writer_of(nb);
+  tp.slot_begin.assign(std::size_t(threads) + 1, 0);
+  for (std::size_t e = 0; e < nb; ++e) {
+    const std::uint32_t i = pairs.i[pair_of[e]];
+    writer_of[e] = std::size_t(std::upper_bound(tp.particle_begin.begin(), tp.particle_begin.end(), i) -
+                               tp.particle_begin.begin()) - 1;
+    ++tp.slot_begin[writer_of[e] + 1];
+  }
+  for (int t = 0; t < threads; ++t) tp.slot_begin[std::size_t(t) + 1] += tp.slot_begin[std::size_t(t)];
   tp.slot.assign(np, 0);
-  std::vector<std::uint32_t> fill(tp.in_start.begin() + 1, tp.in_start.end());
-  for (std::uint32_t k : boundary) tp.slot[k] = --fill[pairs.j[k]];
-  tp.received_F.assign(boundary.size(), Vec3::Zero());
-  tp.received_T.assign(boundary.size(), Vec3::Zero());
+  tp.in_slot.resize(nb);
+  {
+    std::vector<std::size_t> fill(tp.slot_begin.begin(), tp.slot_begin.end() - 1);
+    for (std::size_t e = 0; e < nb; ++e) {
+      const std::size_t w = writer_of[e];
+      tp.in_slot[e] = std::uint32_t(fill[w]);
+      tp.slot[pair_of[e]] = std::uint32_t(fill[w]++ - tp.slot_begin[w]);
+    }
+  }
+  tp.received_F.assign(nb, Vec3::Zero());
+  tp.received_T.assign(nb, Vec3::Zero());
+  tp.slot_buffer.resize(std::size_t(threads));
+  for (int t = 0; t < threads; ++t) {
+    const std::size_t n = tp.slot_begin[std::size_t(t) + 1] - tp.slot_begin[std::size_t(t)];
+    tp.slot_buffer[std::size_t(t)].F.assign(n, Vec3::Zero());
+    tp.slot_buffer[std::size_t(t)].T.assign(n, Vec3::Zero());
+  }
   // The particles that receive some, per owner in ascending order.
   tp.receivers.clear();
   tp.receiver_begin.assign(std::size_t(threads) + 1, 0);
@@ -414,12 +443,12 @@ struct PairSlots {
   Vec3* Tp;
   Vec3* pair_F;    // per pair: force on i (every pair in contact: virial_stress()); null
                    // when not recorded (set_record_pair_forces)
-  // Boundary pairs: their slots (ThreadPartition::slot), in the order their j's owner reads
-  // them. The force on i and minus the torque on j, +0 when not touching: j's owner
+  // Boundary pairs: their slots in the walking thread's buffer (ThreadPartition::slot,
+  // slot_buffer). The force on i and minus the torque on j, +0 when not touching: j's owner
   // subtracts both, and x - (+0) is x bit for bit (-0 included), the same as skipping.
   const std::uint32_t* slot;
-  Vec3* received_F;
-  Vec3* received_T;
+  Vec3* slot_F;
+  Vec3* slot_T;
 };
 
 // A pair's result in the walk: all of it to i (RunSums); to j, or into the pair's slot when
@@ -459,8 +488,8 @@ template <bool Rot>
   if (out.pair_F) out.pair_F[k] = Fi;
   if (boundary) [[unlikely]] {
     const std::uint32_t e = out.slot[k];
-    out.received_F[e] = Fi;
-    if constexpr (Rot) out.received_T[e] = -Tj;
+    out.slot_F[e] = Fi;
+    if constexpr (Rot) out.slot_T[e] = -Tj;
     return;
   }
   out.Fp[j] -= Fi;
@@ -469,8 +498,8 @@ template <bool Rot>
 // A boundary pair not in contact: +0 in its slot.
 [[gnu::always_inline]] inline void clear_slot(const PairSlots& out, std::size_t k) {
   const std::uint32_t e = out.slot[k];
-  out.received_F[e].setZero();
-  out.received_T[e].setZero();
+  out.slot_F[e].setZero();
+  out.slot_T[e].setZero();
 }
 
 // A chunk's staged entries, added in descending pair order: those at the front, [0, nf),
@@ -848,11 +877,11 @@ inline void walk_pairs(KernelIsa isa, const Kernel& kernel, const ThreadPartitio
 // Once the earlier ranges' walks are done: the boundary contributions an owned particle q
 // receives, the last of its pair terms (descending pair order).
 template <bool Rot>
-[[gnu::always_inline]] inline void add_received(const ThreadPartition& tp, const PairSlots& out, std::size_t q, Vec3& F,
-                                                Vec3& T) {
+[[gnu::always_inline]] inline void add_received(const ThreadPartition& tp, std::size_t q, Vec3& F, Vec3& T) {
   for (std::uint32_t e = tp.in_start[q]; e < tp.in_start[q + 1]; ++e) {
-    F -= out.received_F[e];
-    if constexpr (Rot) T -= out.received_T[e];
+    const std::uint32_t s = tp.in_slot[e];
+    F -= tp.received_F[s];
+    if constexpr (Rot) T -= tp.received_T[s];
   }
 }
 
@@ -913,7 +942,7 @@ struct ParticleFinish {
   // (after `wait_walks`: the earlier ranges' walks are done and their slots written) those
   // that do, tp.receivers[rb, re).
   template <bool Rot, class Wait>
-  [[gnu::flatten, gnu::noinline]] void run(const ThreadPartition& tp, const PairSlots& out, std::size_t pb,
+  [[gnu::flatten, gnu::noinline]] void run(const ThreadPartition& tp, std::size_t pb,
                                            std::size_t pe, std::size_t rb, std::size_t re, ThreadResults& my,
                                            const Wait& wait_walks, PhaseClock& clock) const {
     // Raw pointers and the platens' planes in locals: the byte stores to the touching flags
@@ -937,7 +966,7 @@ struct ParticleFinish {
       Vec3 F = Fv[q];
       Vec3 T = Vec3::Zero();
       if constexpr (Rot) T = Tv[q];
-      add_received<Rot>(tp, out, q, F, T);
+      add_received<Rot>(tp, q, F, T);
       const Vec3 xq = X[q];
       const double rq = Rv[q];
       for (std::size_t s = 0; s < nplat; ++s) {
@@ -1100,9 +1129,17 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
           Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), ghosts.x.data(), ghosts.v.data(),
           ghosts.w.data(), tp.ghost_r.data(), tp.ghost_of.data(), history.view(), h_dt,
           {strain_rate[0], strain_rate[1], strain_rate[2]}, strain_rate != Vec3::Zero()};
+      ThreadPartition::SlotBuffer& own_slots = tp.slot_buffer[std::size_t(tid)];
       const PairSlots slots{p.f.data(), p.t.data(), record_pair_forces ? pairs.force_on_i.data() : nullptr, tp.slot.data(),
-                            partition.received_F.data(), partition.received_T.data()};
+                            own_slots.F.data(), own_slots.T.data()};
       walk_pairs<Rot>(isa, compute, tp, tid, my, slots);
+      if (tid + 1 < nth) {  // the slots to their readers (ThreadPartition)
+        const std::size_t s0 = tp.slot_begin[std::size_t(tid)], n = own_slots.F.size();
+        for (std::size_t e = 0; e < n; ++e) stream_store(tp.received_F[s0 + e], own_slots.F[e]);
+        if constexpr (Rot)
+          for (std::size_t e = 0; e < n; ++e) stream_store(tp.received_T[s0 + e], own_slots.T[e]);
+        stream_fence();  // (before the done flag, a release store)
+      }
       if (nth > 1) walked[std::size_t(tid)].set();  // (on one thread nobody waits)
       clock.lap(PassPhase::Walk);
       // Particles that receive boundary contributions wait for the walks of the earlier
@@ -1110,7 +1147,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       const auto wait_walks = [&] {
         for (int u = 0; u < tid; ++u) walked[std::size_t(u)].wait();
       };
-      finish.run<Rot>(tp, slots, tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1],
+      finish.run<Rot>(tp, tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1],
                       tp.receiver_begin[std::size_t(tid)], tp.receiver_begin[std::size_t(tid) + 1], my, wait_walks,
                       clock);
     }

@@ -42,10 +42,15 @@ struct PairList {
 // How the force pass shares the work among threads (forces.cpp): thread t owns the
 // particles [particle_begin[t], particle_begin[t + 1]) and the pairs whose i is one of them,
 // [pair_begin[t], pair_begin[t + 1]). Boundary pairs (is_boundary: j beyond the owner's
-// range) leave j's share in their slot (slot[k]): the slots of the boundary pairs particle
-// q is j of are [in_start[q], in_start[q + 1]), in descending pair order, so that q's owner
-// reads them in a row (received_F, received_T: written by the pairs' owners in each pass,
-// read by q's owner once their walks are done). Rebuilt after each neighbour build or
+// range) leave j's share in their slot: the boundary pairs particle q is j of are its
+// entries [in_start[q], in_start[q + 1]), in descending pair order, and entry e's slot is
+// received_F[in_slot[e]] (and received_T). The slots are grouped by the range that writes
+// them (writer t: [slot_begin[t], slot_begin[t + 1])), in the readers' order within a
+// group, so that a reader reads them nearly in a row (in a row with two threads). A writer
+// fills its group in its own buffer first (slot_buffer[t], at slot[k] from the group's
+// start), then streams it into received_F/T at the end of its walk, before its done flag:
+// lines written in place would each wait for the reader's core to give them back, which
+// cost two threads ~24 us of a ~200 us step (docs/BENCHMARKS.md). Rebuilt after each neighbour build or
 // thread-count change, and every kMaxAge steps (the step count at which it was made:
 // made_at_step) as contacts change the cost balance. Speed only: results do not depend on
 // the partition.
@@ -55,8 +60,13 @@ struct ThreadPartition {
   std::vector<std::uint32_t> particle_begin;
   std::vector<std::size_t> pair_begin;
   std::vector<std::uint8_t> is_boundary;
-  std::vector<std::uint32_t> in_start, slot;
+  std::vector<std::uint32_t> in_start, in_slot, slot;
+  std::vector<std::size_t> slot_begin;
   std::vector<Vec3> received_F, received_T;
+  struct SlotBuffer {
+    std::vector<Vec3> F, T;
+  };
+  std::vector<SlotBuffer> slot_buffer;
   // The particles with boundary pairs to receive, per owner t: receivers[receiver_begin[t] ..
   // receiver_begin[t + 1]), ascending.
   std::vector<std::uint32_t> receivers;
