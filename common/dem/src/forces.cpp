@@ -126,8 +126,11 @@ constexpr double kFarPairCost = 1.0, kContactCost = 16.0, kBridgeCost = 24.0, kP
 // written on the other core) and a receiver (its ghost written, its slots read). Measured
 // with two threads on the shared agglomerate (docs/BENCHMARKS.md, issue 12 session 10): a
 // boundary pair cost its walk ~45 ns more than a pair within the range, ~40 of these units
-// there; 40 and 20 balanced the two threads best of 0-80 (+5 %), on the aggregate too.
-constexpr double kBoundaryPairCost = 40.0, kReceiverCost = 20.0;
+// there, and 40 and 20 balanced the two threads best of 0-80 (session 10, +5 %). Since the
+// slots are streamed from the writer's own buffer (ThreadPartition), 20 and 10 balance best
+// of 0/0-40/20 (session 12: agglomerate +2 %, aggregate +1 %; 10/5 is 1 % better still on
+// the aggregate, 1 % worse on the agglomerate).
+constexpr double kBoundaryPairCost = 20.0, kReceiverCost = 10.0;
 }  // namespace
 
 // Thread t owns the particles [b_t, b_t+1) and the pairs whose i is one of them; its work is
