@@ -16,6 +16,7 @@ sample="$here/lammps/agglomerate_5000.txt"
 raw=$(mktemp)
 trap 'rm -f "$raw"' EXIT
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+"$here/host_check.sh" "$2"   # (the host's state: bench/host_check.sh)
 for _ in $(seq "$repeats"); do
   for scene in agglomerate aggregate; do for src in own shared; do for t in 1 2; do for which in A B; do
     bench=$a; [ "$which" = B ] && bench=$b
@@ -26,6 +27,7 @@ for _ in $(seq "$repeats"); do
   done; done; done; done
 done
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
+"$here/host_check.sh" "$2"
 python3 - "$raw" <<'PY'
 import collections, statistics, sys
 d = collections.defaultdict(list)

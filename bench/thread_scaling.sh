@@ -25,6 +25,7 @@ sample="$here/lammps/agglomerate_5000.txt"
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 configs=("1 fixed" "2 fixed" "2 adaptive")
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+"$here/host_check.sh" "$build"   # (the host's state: bench/host_check.sh)
 echo "| sample | scene | background load | threads | policy | particle-steps/s (median of $repeats) | min | max | at the median step (median of $repeats) | stalled steps (sum) | steps per thread count (last run) |"
 echo "|---|---|---|---|---|---|---|---|---|---|---|"
 for src in shared own; do
@@ -70,3 +71,4 @@ for scene in agglomerate aggregate; do
 done
 rm -rf "$tmp"
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
+"$here/host_check.sh" "$build"
