@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <sys/eventfd.h>
 #include <unistd.h>
+#include "powdem/dem/system.hpp"
 #include "powdem/io/replica.hpp"
 #include "powdem/io/cost_estimate.hpp"
 
@@ -396,7 +397,9 @@ int Worker::run(const std::atomic<bool>& stop, const std::atomic<bool>& abort) {
   send(Command::Ready, {}, hello());
   // "connected" only once the coordinator answers: a peer refused by the handshake (CURVE
   // key not authorised, wrong --server-key) hears nothing, and says so below.
-  spdlog::info("worker {} connecting to {} ({} threads)", options_.name, options_.connect, options_.threads);
+  // (the force kernel this CPU runs: speed only, the same bits with either; docs/MODEL.md)
+  spdlog::info("worker {} connecting to {} ({} threads, {} force kernel)", options_.name, options_.connect,
+               options_.threads, dem::kernel_isa_name(dem::kernel_isa()));
   const auto& L = options_.limits;
   spdlog::info("budget per replica: {} s wall time, {} resident; sample files: {}", L.max_seconds,
                L.max_bytes > 0 ? io::format_bytes(L.max_bytes) : "no limit", L.sample_dir.empty() ? "refused" : "from " + L.sample_dir);
