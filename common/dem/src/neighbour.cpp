@@ -170,7 +170,7 @@ void System::Impl::build_end() {
   merged_history.clear();
   std::size_t total = 0;
   for (auto& l : local) total += l.size();
-  merged_i.reserve(total); merged_j.reserve(total); merged_history.reserve(total);
+  reserve_room(merged_i, total); reserve_room(merged_j, total); merged_history.reserve(total);
   auto push_old = [&](std::size_t k) {
     merged_i.push_back(pairs.i[k]); merged_j.push_back(pairs.j[k]);
     merged_history.push_from(history, k);
@@ -194,6 +194,8 @@ void System::Impl::build_end() {
   pairs.i.swap(merged_i); pairs.j.swap(merged_j);
   std::swap(history, merged_history);  // (the old list's memory is the next build's)
   const std::size_t np = pairs.size();
+  reserve_room(pairs.force_on_i, np);
+  reserve_room(pairs.touching, np);
   pairs.force_on_i.assign(np, Vec3::Zero());
   pairs.touching.assign(np, 0);
   partition.valid = false;
@@ -206,10 +208,14 @@ void System::Impl::build_end() {
 
 void System::Impl::pair_constants() {
   const std::size_t np = pairs.size();
-  pairs.R_star.resize(np);
-  pairs.inv_R_star.resize(np);
-  pairs.m_star.resize(np);
-  if (physics.bonds) pairs.bridge_damping.resize(np);
+  for (auto* v : {&pairs.R_star, &pairs.inv_R_star, &pairs.m_star}) {
+    reserve_room(*v, np);
+    v->resize(np);
+  }
+  if (physics.bonds) {
+    reserve_room(pairs.bridge_damping, np);
+    pairs.bridge_damping.resize(np);
+  }
   const SolidBridge& bridge = model.bridge;
   for (std::size_t k = 0; k < np; ++k) {
     const auto i = pairs.i[k], j = pairs.j[k];

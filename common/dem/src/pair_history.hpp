@@ -9,6 +9,16 @@
 
 namespace powdem::dem {
 
+// Room for n elements, and a quarter more when the vector must grow for them. The pair
+// list grows by a few pairs from one build to the next (20795, 20949, 20902, 20906 on the
+// shared agglomerate): reserving exactly n reallocated at most builds, and a fresh
+// allocation of a few MB faults its pages in one by one (~1 us each on this VM): 1-3 ms of
+// a ~3 ms rebuild (issue 12, docs/BENCHMARKS.md).
+template <class Vector>
+void reserve_room(Vector& v, std::size_t n) {
+  if (v.capacity() < n) v.reserve(n + n / 4);
+}
+
 struct PairHistory {
   // The arrays as raw pointers, for the force kernel: the compiler keeps them in registers
   // (a std::vector's data pointer must be reloaded after every byte store). The state
@@ -59,8 +69,8 @@ struct PairHistory {
   void clear() {
     for_each_field([&](auto field) { (this->*field).clear(); });
   }
-  void reserve(std::size_t n) {
-    for_each_field([&](auto field) { (this->*field).reserve(n); });
+  void reserve(std::size_t n) {  // (with room: reserve_room)
+    for_each_field([&](auto field) { reserve_room(this->*field, n); });
   }
   // A pair seen for the first time: no history, no bridge.
   void push_new() {
