@@ -50,10 +50,10 @@ struct PairList {
 // fills its group in its own buffer first (slot_buffer[t], at slot[k] from the group's
 // start), then streams it into received_F/T at the end of its walk, before its done flag:
 // lines written in place would each wait for the reader's core to give them back, which
-// cost two threads ~24 us of a ~200 us step (docs/BENCHMARKS.md). Rebuilt after each neighbour build or
-// thread-count change, and every kMaxAge steps (the step count at which it was made:
-// made_at_step) as contacts change the cost balance. Speed only: results do not depend on
-// the partition.
+// cost two threads ~24 us of a ~200 us step (docs/BENCHMARKS.md). Rebuilt after each
+// neighbour build or thread-count change, and every kMaxAge steps (the step count at which
+// it was made: made_at_step) as contacts change the cost balance. Speed only: results do
+// not depend on the partition.
 struct ThreadPartition {
   int threads = 0;
   bool valid = false;
