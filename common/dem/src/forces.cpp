@@ -265,10 +265,12 @@ void System::Impl::partition_threads(int threads) {
   tp.ghost_w.assign(nr, Vec3::Zero());
   tp.ghost_r.resize(nr);
   tp.ghost_copy.resize(std::size_t(threads));
-  for (auto& c : tp.ghost_copy) {
-    c.x.assign(nr, Vec3::Zero());
-    c.v.assign(nr, Vec3::Zero());
-    c.w.assign(nr, Vec3::Zero());
+  for (int t = 0; t < threads; ++t) {  // (the last range reads no ghosts: none for it)
+    const std::size_t n = t + 1 < threads ? nr : 0;
+    ThreadPartition::GhostCopy& c = tp.ghost_copy[std::size_t(t)];
+    c.x.assign(n, Vec3::Zero());
+    c.v.assign(n, Vec3::Zero());
+    c.w.assign(n, Vec3::Zero());
   }
   tp.ghost_of.assign(np, 0);
   {
