@@ -131,6 +131,10 @@ constexpr double kFarPairCost = 1.0, kContactCost = 16.0, kBridgeCost = 24.0, kP
 // of 0/0-40/20 (session 12: agglomerate +2 %, aggregate +1 %; 10/5 is 1 % better still on
 // the aggregate, 1 % worse on the agglomerate).
 constexpr double kBoundaryPairCost = 20.0, kReceiverCost = 10.0;
+// Measured speeds (ThreadPartition::busy): at least this many ordinary steps per partition,
+// and shares by speed only when two threads' speeds differ by more than this fraction.
+constexpr long long kSpeedPasses = 50;
+constexpr double kSpeedBand = 0.10;
 }  // namespace
 
 // Thread t owns the particles [b_t, b_t+1) and the pairs whose i is one of them; its work is
@@ -141,6 +145,32 @@ constexpr double kBoundaryPairCost = 20.0, kReceiverCost = 10.0;
 void System::Impl::partition_threads(int threads) {
   ThreadPartition& tp = partition;
   const std::size_t N = particles.size(), np = pairs.size();
+  // Each thread's speed, from the partition now ending (ThreadPartition::busy): its range's
+  // estimated work per busy second, averaged with the earlier partitions' figure.
+  if (tp.speed.size() != std::size_t(threads)) tp.speed.assign(std::size_t(threads), 0.0);
+  if (tp.valid && tp.threads == threads && tp.busy.size() == std::size_t(threads) &&
+      tp.work_of.size() == std::size_t(threads)) {
+    for (int t = 0; t < threads; ++t) {
+      const ThreadPartition::Busy& b = tp.busy[std::size_t(t)];
+      if (b.passes < kSpeedPasses || !(b.seconds > 0.0)) continue;
+      const double s = tp.work_of[std::size_t(t)] * double(b.passes) / b.seconds;
+      double& v = tp.speed[std::size_t(t)];
+      v = v > 0.0 ? 0.5 * (v + s) : s;
+    }
+  }
+  // The shares of the work: equal unless the measured speeds differ by more than
+  // kSpeedBand (the measurement's scatter between equal cores is a few per cent; within
+  // the band the cut stays where the cost model alone puts it).
+  std::vector<double> share(std::size_t(threads), 1.0 / double(threads));
+  {
+    const auto [lo, hi] = std::minmax_element(tp.speed.begin(), tp.speed.end());
+    if (*lo > 0.0 && *hi > (1.0 + kSpeedBand) * *lo) {
+      double sum = 0.0;
+      for (double v : tp.speed) sum += v;
+      for (int t = 0; t < threads; ++t) share[std::size_t(t)] = tp.speed[std::size_t(t)] / sum;
+    }
+  }
+  tp.busy.assign(std::size_t(threads), {});
   tp.threads = threads;
   tp.made_at_step = step_count;
   tp.particle_begin.assign(std::size_t(threads) + 1, 0);
@@ -180,8 +210,10 @@ void System::Impl::partition_threads(int threads) {
     const auto cut = [&] {
       double acc = 0.0;
       std::size_t q = 0;
+      double before = 0.0;  // the shares of the ranges before t
       for (int t = 1; t < threads; ++t) {
-        const double target = total * double(t) / double(threads);
+        before += share[std::size_t(t) - 1];
+        const double target = total * before;
         while (q < N && acc + 0.5 * work[q] < target) acc += work[q++];
         tp.particle_begin[std::size_t(t)] = std::uint32_t(q);
       }
@@ -201,6 +233,10 @@ void System::Impl::partition_threads(int threads) {
       }
     });
     cut();
+    tp.work_of.assign(std::size_t(threads), 0.0);
+    for (int t = 0; t < threads; ++t)
+      for (std::uint32_t q = tp.particle_begin[std::size_t(t)]; q < tp.particle_begin[std::size_t(t) + 1]; ++q)
+        tp.work_of[std::size_t(t)] += work[q];
   }
   for (int t = 1; t < threads; ++t)
     tp.pair_begin[std::size_t(t)] = std::size_t(
@@ -1064,6 +1100,12 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     clock.lap(PassPhase::Fork);
     flush_denormals();
     ThreadResults& my = results[std::size_t(tid)];
+    // This thread's busy time in an ordinary step (ThreadPartition::busy): the pass less its
+    // waits at the barrier and for the earlier walks; not in steps that rebuild or
+    // repartition.
+    bool measure = stepping && nth > 1;
+    const double t_start = measure ? PhaseClock::now() : 0.0;
+    double t_kicked = 0.0, waited = 0.0;
     if (!stepping && nth > 1) {
       write_ghosts(tid);
       clock.lap(PassPhase::Kick);
@@ -1087,12 +1129,14 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
         ++step_count;
         time += dt;
       }
+      if (measure) t_kicked = PhaseClock::now();
       barrier.wait();
       // A rebuild when some particle moved more than half the skin (less under cell strain:
       // rebuild_d2) relative to the cell map since the last one:
       // every thread reads the same maxima, so all take the same branch.
       const bool rebuild = *std::max_element(drift_max.begin(), drift_max.end()) > rebuild_limit;
       if (rebuild || repartition) {
+        measure = false;
         if (rebuild) {
           if (tid == 0) {
             rebuilt = true;
@@ -1116,6 +1160,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       }
     }
     clock.lap(PassPhase::Barrier);
+    const double t_resumed = measure ? PhaseClock::now() : 0.0;
     if (!error) {
       ThreadPartition& tp = partition;
       ThreadPartition::GhostCopy& ghosts = tp.ghost_copy[std::size_t(tid)];
@@ -1150,11 +1195,18 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       // Particles that receive boundary contributions wait for the walks of the earlier
       // ranges (they send them: no later range does).
       const auto wait_walks = [&] {
+        const double w0 = measure ? PhaseClock::now() : 0.0;
         for (int u = 0; u < tid; ++u) walked[std::size_t(u)].wait();
+        if (measure) waited += PhaseClock::now() - w0;
       };
       finish.run<Rot>(tp, tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1],
                       tp.receiver_begin[std::size_t(tid)], tp.receiver_begin[std::size_t(tid) + 1], my, wait_walks,
                       clock);
+      if (measure) {
+        ThreadPartition::Busy& b = tp.busy[std::size_t(tid)];
+        b.seconds += (t_kicked - t_start) + (PhaseClock::now() - t_resumed) - waited;
+        ++b.passes;
+      }
     }
     if (timing) phase[std::size_t(tid)].end = clock.t;
   };

@@ -91,6 +91,19 @@ struct ThreadPartition {
   std::vector<GhostCopy> ghost_copy;
   long long made_at_step = 0;
   static constexpr long long kMaxAge = 500;
+  // Measured speed per thread, for the cut (forces.cpp, partition_threads): each thread's
+  // busy seconds in the ordinary steps since the partition was made (its waits at the
+  // barrier and for the earlier walks left out; a line of its own per thread), the
+  // estimated work of each range, and from them each thread's speed (work units per
+  // second, averaged over the partitions made with this thread count; 0: not measured).
+  // On a VM whose vCPUs run at different speeds (one ~25-30 % slower for minutes, seen on
+  // this project's host) equal shares leave the fast thread waiting.
+  struct alignas(64) Busy {
+    double seconds = 0.0;
+    long long passes = 0;
+  };
+  std::vector<Busy> busy;
+  std::vector<double> work_of, speed;
 };
 
 // Cell grid of a neighbour build.
