@@ -146,10 +146,11 @@ void System::Impl::partition_threads(int threads) {
   ThreadPartition& tp = partition;
   const std::size_t N = particles.size(), np = pairs.size();
   // Each thread's speed, from the partition now ending (ThreadPartition::busy): its range's
-  // estimated work per busy second, averaged with the earlier partitions' figure.
+  // estimated work per busy second, averaged with the earlier partitions' figure. (Also
+  // when a neighbour rebuild ended that partition: in a run that rebuilds more often than
+  // every kMaxAge steps, every partition ends so.)
   if (tp.speed.size() != std::size_t(threads)) tp.speed.assign(std::size_t(threads), 0.0);
-  if (tp.valid && tp.threads == threads && tp.busy.size() == std::size_t(threads) &&
-      tp.work_of.size() == std::size_t(threads)) {
+  if (tp.threads == threads && tp.busy.size() == std::size_t(threads) && tp.work_of.size() == std::size_t(threads)) {
     for (int t = 0; t < threads; ++t) {
       const ThreadPartition::Busy& b = tp.busy[std::size_t(t)];
       if (b.passes < kSpeedPasses || !(b.seconds > 0.0)) continue;
