@@ -96,7 +96,7 @@ struct ThreadPartition {
   // barrier and for the earlier walks left out; a line of its own per thread), the
   // estimated work of each range, and from them each thread's speed (work units per
   // second, averaged over the partitions made with this thread count; 0: not measured).
-  // On a VM whose vCPUs run at different speeds (one ~25-30 % slower for minutes, seen on
+  // On a VM whose vCPUs run at different speeds (one 20-33 % slower for minutes, seen on
   // this project's host) equal shares leave the fast thread waiting.
   struct alignas(64) Busy {
     double seconds = 0.0;
