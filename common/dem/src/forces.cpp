@@ -68,6 +68,10 @@ namespace {
   dst = src;
 #endif
 }
+// n Vec3 from src to dst with stream_store.
+inline void stream_copy(Vec3* dst, const Vec3* src, std::size_t n) {
+  for (std::size_t e = 0; e < n; ++e) stream_store(dst[e], src[e]);
+}
 inline void stream_fence() {
 #if defined(__SSE2__)
   _mm_sfence();
@@ -1186,9 +1190,8 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       walk_pairs<Rot>(isa, compute, tp, tid, my, slots);
       if (tid + 1 < nth) {  // the slots to their readers (ThreadPartition)
         const std::size_t s0 = tp.slot_begin[std::size_t(tid)], n = own_slots.F.size();
-        for (std::size_t e = 0; e < n; ++e) stream_store(tp.received_F[s0 + e], own_slots.F[e]);
-        if constexpr (Rot)
-          for (std::size_t e = 0; e < n; ++e) stream_store(tp.received_T[s0 + e], own_slots.T[e]);
+        stream_copy(tp.received_F.data() + s0, own_slots.F.data(), n);
+        if constexpr (Rot) stream_copy(tp.received_T.data() + s0, own_slots.T.data(), n);
         stream_fence();  // (before the done flag, a release store)
       }
       if (nth > 1) walked[std::size_t(tid)].set();  // (on one thread nobody waits)
