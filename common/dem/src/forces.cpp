@@ -133,8 +133,10 @@ constexpr double kFarPairCost = 1.0, kContactCost = 16.0, kBridgeCost = 24.0, kP
 // there, and 40 and 20 balanced the two threads best of 0-80 (session 10, +5 %). Since the
 // slots are streamed from the writer's own buffer (ThreadPartition), 20 and 10 balance best
 // of 0/0-40/20 (session 12: agglomerate +2 %, aggregate +1 %; 10/5 is 1 % better still on
-// the aggregate, 1 % worse on the agglomerate).
-constexpr double kBoundaryPairCost = 20.0, kReceiverCost = 10.0;
+// the aggregate, 1 % worse on the agglomerate). Since the boundary pairs' staging is
+// compiled apart from the others' (walk_batched), 12 and 6 (of 10-20): agglomerate and
+// aggregate +1.5 % (session 13).
+constexpr double kBoundaryPairCost = 12.0, kReceiverCost = 6.0;
 // Measured speeds (ThreadPartition::busy): at least this many ordinary steps per partition,
 // and shares by speed only when two threads' speeds differ by more than this fraction.
 constexpr long long kSpeedPasses = 50;
@@ -599,9 +601,13 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
   for (std::size_t k1 = ke; k1 > kb;) {
     const std::size_t k0 = k1 - std::min(kChunk, k1 - kb);
     int nc = 0, nb = 0;
-    for (std::size_t k = k1; k-- > k0;) {
+    // One pair staged, compiled once for the pairs within the range and once for the
+    // boundary pairs, behind a branch: the selects of a single body (j's arrays or its
+    // ghost's, front or back) cost every pair of a range with boundary pairs ~1.8 ns, 14 %
+    // of its walk (docs/BENCHMARKS.md, issue 12 session 13).
+    const auto stage = [&](std::size_t k, auto across) __attribute__((always_inline)) {
+      constexpr bool boundary = decltype(across)::value;
       const std::uint32_t i = compute.I[k];
-      const bool boundary = Boundary && is_boundary[k];
       const std::uint32_t j = boundary ? compute.ghost_of[k] : compute.J[k];
       const Vec3 dx = compute.separation(i, (boundary ? compute.GX : compute.X)[j]);
       const double d2 = dx.squaredNorm();
@@ -609,8 +615,8 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
       if (d2 >= rsum * rsum) {
         if constexpr (Fric) spring[k].setZero();
         compute.touching[k] = 0;
-        if (boundary) [[unlikely]] clear_slot(out, k);
-        continue;
+        if constexpr (boundary) clear_slot(out, k);
+        return;
       }
       compute.touching[k] = 1;
       const int m = boundary ? int(kChunk) - 1 - nb++ : nc++;
@@ -619,6 +625,10 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
       pj[m] = j;
       for (int c = 0; c < 3; ++c) dxs[c][m] = dx[c];
       d2s[m] = d2;
+    };
+    for (std::size_t k = k1; k-- > k0;) {
+      if (Boundary && is_boundary[k]) [[unlikely]] stage(k, std::true_type{});
+      else stage(k, std::false_type{});
     }
     // The contacts' forces, in one loop version per affine switch; the data of j from the
     // particle arrays or (boundary pairs) the ghosts.
@@ -648,17 +658,14 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
         }
       }
     };
-    // (the two segments in a loop, not two calls: one copy of the loop's code)
-    const int mb[2] = {0, int(kChunk) - nb}, me[2] = {nc, int(kChunk)};
-    const double* const vj_base[2] = {Vd, GVd};
-    const double* const wj_base[2] = {Wd, GWd};
-    const double* const rj_base[2] = {compute.Rad, compute.GR};
-    for (int seg = 0; seg < (nb > 0 ? 2 : 1); ++seg) {
-      if (Kernel::periodic && compute.affine)  // (one version without a cell)
-        contacts(std::true_type{}, mb[seg], me[seg], vj_base[seg], wj_base[seg], rj_base[seg]);
-      else
-        contacts(std::false_type{}, mb[seg], me[seg], vj_base[seg], wj_base[seg], rj_base[seg]);
-    }
+    // (one version without a cell)
+    const auto segment = [&](int mb, int me, const double* Vd_j, const double* Wd_j, const double* R_j)
+        __attribute__((always_inline)) {
+      if (Kernel::periodic && compute.affine) contacts(std::true_type{}, mb, me, Vd_j, Wd_j, R_j);
+      else contacts(std::false_type{}, mb, me, Vd_j, Wd_j, R_j);
+    };
+    segment(0, nc, Vd, Wd, compute.Rad);
+    if (Boundary && nb > 0) segment(int(kChunk) - nb, int(kChunk), GVd, GWd, compute.GR);
     // Added in descending pair order: the two segments merged.
     const auto add = [&](int m, bool boundary) __attribute__((always_inline)) {
       const std::size_t k = std::size_t(pair[m]);
@@ -707,9 +714,11 @@ template <bool Rot, bool Boundary, class Kernel>
   for (std::size_t k1 = ke; k1 > kb;) {
     const std::size_t k0 = k1 - std::min(kChunk, k1 - kb);
     int nb = 0, no = 0;
-    for (std::size_t k = k1; k-- > k0;) {
+    // One pair staged or computed, compiled for the pairs within the range and for the
+    // boundary pairs behind a branch (as in walk_batched).
+    const auto stage = [&](std::size_t k, auto across) __attribute__((always_inline)) {
+      constexpr bool boundary = decltype(across)::value;
       const std::uint32_t i = compute.I[k];
-      const bool boundary = Boundary && is_boundary[k];
       if (hist.bridge[k] == BridgeState::Intact) {
         const std::uint32_t j = boundary ? compute.ghost_of[k] : compute.J[k];
         const Vec3 dx = compute.separation(i, (boundary ? compute.GX : compute.X)[j]);
@@ -724,12 +733,12 @@ template <bool Rot, bool Boundary, class Kernel>
         for (int c = 0; c < 3; ++c) dxs[c][m] = dx[c];
         d2s[m] = dx.squaredNorm();
         compute.touching[k] = 1;
-        continue;
+        return;
       }
       Vec3 Fi, Tpi, Tpj;
       if (!compute(k, i, compute.J[k], boundary, my, Fi, Tpi, Tpj)) {
-        if (boundary) [[unlikely]] clear_slot(out, k);
-        continue;
+        if constexpr (boundary) clear_slot(out, k);
+        return;
       }
       const int m = kSlots - 1 - no++;
       pair[m] = std::int64_t(k);
@@ -740,6 +749,10 @@ template <bool Rot, bool Boundary, class Kernel>
         F[c][m] = Fi[c];
         if constexpr (Rot) { Ti[c][m] = Tpi[c]; Tj[c][m] = Tpj[c]; }
       }
+    };
+    for (std::size_t k = k1; k-- > k0;) {
+      if (Boundary && is_boundary[k]) [[unlikely]] stage(k, std::true_type{});
+      else stage(k, std::false_type{});
     }
     // The last group's spare lanes repeat the last bridge (their results are not used).
     for (int m = nb; m < ((nb + L - 1) / L) * L; ++m) {
