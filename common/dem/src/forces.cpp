@@ -156,27 +156,10 @@ void System::Impl::partition_threads(int threads) {
   // when a neighbour rebuild ended that partition: in a run that rebuilds more often than
   // every kMaxAge steps, every partition ends so.)
   if (tp.speed.size() != std::size_t(threads)) tp.speed.assign(std::size_t(threads), 0.0);
-  if (tp.threads == threads && tp.busy.size() == std::size_t(threads) && tp.work_of.size() == std::size_t(threads)) {
-    for (int t = 0; t < threads; ++t) {
-      const ThreadPartition::Busy& b = tp.busy[std::size_t(t)];
-      if (b.passes < kSpeedPasses || !(b.seconds > 0.0)) continue;
-      const double s = tp.work_of[std::size_t(t)] * double(b.passes) / b.seconds;
-      double& v = tp.speed[std::size_t(t)];
-      v = v > 0.0 ? 0.5 * (v + s) : s;
-    }
-  }
-  // The shares of the work: equal unless the measured speeds differ by more than
-  // kSpeedBand (the measurement's scatter between equal cores is a few per cent; within
-  // the band the cut stays where the cost model alone puts it).
-  std::vector<double> share(std::size_t(threads), 1.0 / double(threads));
-  {
-    const auto [lo, hi] = std::minmax_element(tp.speed.begin(), tp.speed.end());
-    if (*lo > 0.0 && *hi > (1.0 + kSpeedBand) * *lo) {
-      double sum = 0.0;
-      for (double v : tp.speed) sum += v;
-      for (int t = 0; t < threads; ++t) share[std::size_t(t)] = tp.speed[std::size_t(t)] / sum;
-    }
-  }
+  if (tp.threads == threads) update_speeds(tp.speed, tp.busy, tp.work_of, kSpeedPasses);
+  // The shares of the work (work_shares.hpp): equal unless the speeds differ by more than
+  // kSpeedBand.
+  const std::vector<double> share = work_shares(tp.speed, kSpeedBand);
   tp.busy.assign(std::size_t(threads), {});
   tp.threads = threads;
   tp.made_at_step = step_count;
@@ -213,18 +196,8 @@ void System::Impl::partition_threads(int threads) {
       work[i] += c;
       total += c;
     }
-    // Cut t where the running work first reaches t / threads of the total.
-    const auto cut = [&] {
-      double acc = 0.0;
-      std::size_t q = 0;
-      double before = 0.0;  // the shares of the ranges before t
-      for (int t = 1; t < threads; ++t) {
-        before += share[std::size_t(t) - 1];
-        const double target = total * before;
-        while (q < N && acc + 0.5 * work[q] < target) acc += work[q++];
-        tp.particle_begin[std::size_t(t)] = std::uint32_t(q);
-      }
-    };
+    // Cut t where the running work first reaches the shares of the ranges before t.
+    const auto cut = [&] { cut_by_work(work, total, share, tp.particle_begin); };
     cut();
     // Then again with the cost of the pairs across these cuts (on their i) and of the
     // particles receiving them (the ghost copy, the slots read): lines that cross cores.
@@ -1220,7 +1193,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
                       tp.receiver_begin[std::size_t(tid)], tp.receiver_begin[std::size_t(tid) + 1], my, wait_walks,
                       clock);
       if (measure) {
-        ThreadPartition::Busy& b = tp.busy[std::size_t(tid)];
+        ThreadBusy& b = tp.busy[std::size_t(tid)];
         b.seconds += (t_kicked - t_start) + (PhaseClock::now() - t_resumed) - waited;
         ++b.passes;
       }

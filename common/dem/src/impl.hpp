@@ -7,6 +7,7 @@
 #include <omp.h>
 #include "pair_history.hpp"
 #include "threads.hpp"
+#include "work_shares.hpp"
 #include "powdem/dem/contact_model.hpp"
 #include "powdem/dem/system.hpp"
 
@@ -98,11 +99,7 @@ struct ThreadPartition {
   // second, averaged over the partitions made with this thread count; 0: not measured).
   // On a VM whose vCPUs run at different speeds (one 20-33 % slower for minutes, seen on
   // this project's host) equal shares leave the fast thread waiting.
-  struct alignas(64) Busy {
-    double seconds = 0.0;
-    long long passes = 0;
-  };
-  std::vector<Busy> busy;
+  std::vector<ThreadBusy> busy;  // (work_shares.hpp)
   std::vector<double> work_of, speed;
 };
 
