@@ -884,14 +884,20 @@ template <bool Rot, bool Lanes, class Kernel>
 // lanes instead of two change no lane's arithmetic, and the AVX2 target has no fused
 // multiply-add ("fma" is not in the target; -ffp-contract=off besides), so both give
 // bitwise the same results (test Determinism.SameBitsWithEveryInstructionSet).
+// Each entry point starts a page (aligned(4096)): the walk's speed depended on where in a
+// page the linker put it. An unused function added elsewhere in this file moved it by 192
+// bytes and its one-thread walk from 266 to 281 us per step on the shared agglomerate
+// (byte-identical code, both starts at a cache line's start; docs/BENCHMARKS.md, issue 12
+// session 13). Page-aligned it runs at 266-268 us with or without that function: edits
+// elsewhere no longer move it.
 template <bool Rot, class Kernel>
-[[gnu::flatten, gnu::noinline]] void walk_pairs_generic(const Kernel& kernel, const ThreadPartition& tp, int tid,
+[[gnu::flatten, gnu::noinline, gnu::aligned(4096)]] void walk_pairs_generic(const Kernel& kernel, const ThreadPartition& tp, int tid,
                                                         ThreadResults& my, const PairSlots& out) {
   walk_pairs_body<Rot, false>(kernel, tp, tid, my, out);
 }
 #if POWDEM_HAVE_AVX2_KERNELS
 template <bool Rot, class Kernel>
-[[gnu::flatten, gnu::noinline, gnu::target("avx2")]] void walk_pairs_avx2(const Kernel& kernel,
+[[gnu::flatten, gnu::noinline, gnu::aligned(4096), gnu::target("avx2")]] void walk_pairs_avx2(const Kernel& kernel,
                                                                           const ThreadPartition& tp, int tid,
                                                                           ThreadResults& my, const PairSlots& out) {
   walk_pairs_body<Rot, true>(kernel, tp, tid, my, out);
