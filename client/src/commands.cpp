@@ -178,10 +178,12 @@ int cmd_jobs(Connection& c, bool json_out) {
 int cmd_workers(Connection& c, bool json_out) {
   const json r = c.request("workers");
   if (json_out) return print_json(r["workers"]), kOk;
-  std::printf("%-32s %-6s %-8s %-8s %s\n", "NAME", "STATE", "THREADS", "REPLICA", "STRAIN");
+  std::printf("%-32s %-6s %-8s %-8s %-8s %s\n", "NAME", "STATE", "THREADS", "KERNEL", "REPLICA", "STRAIN");
   for (const auto& w : r["workers"])
-    std::printf("%-32s %-6s %-8d %-8s %s\n", w["name"].get<std::string>().c_str(),
-                w["state"].get<std::string>().c_str(), w["threads"].get<int>(), text(w["replica"]).c_str(),
+    std::printf("%-32s %-6s %-8d %-8s %-8s %s\n", w["name"].get<std::string>().c_str(),
+                w["state"].get<std::string>().c_str(), w["threads"].get<int>(),
+                w.value("kernel", std::string()).empty() ? "-" : w["kernel"].get<std::string>().c_str(),
+                text(w["replica"]).c_str(),
                 w["replica"].is_null() ? "-" : (num(w["strain"], "%.3f") + "/" + num(w["strain_max"], "%.3f")).c_str());
   return kOk;
 }

@@ -138,6 +138,7 @@ Broker::Worker& Broker::touch(const std::string& session, const std::string& pee
     w.name = body.value("name", proto::printable(peer));
     w.host = body.value("host", std::string());
     w.threads = body.value("threads", 0);
+    w.kernel = body.value("kernel", std::string());
   }
   if (fresh) spdlog::info("worker {} connected ({} threads on {})", w.name, w.threads, w.host);
   // The lease in the store follows liveness, written at most twice per expiry period.

@@ -60,6 +60,7 @@ class Broker {
   struct Worker {
     std::string session, peer;
     std::string name, host;
+    std::string kernel;  // its force kernel (avx2, generic; "" from a worker that names none)
     int threads = 0;
     double expiry = 0;
     std::optional<long long> replica;

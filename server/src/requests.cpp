@@ -84,7 +84,7 @@ json Broker::worker_list() {
   json out = json::array();
   const double now = clock_();
   for (const auto& [peer, w] : workers_) {
-    out.push_back({{"name", w.name}, {"host", w.host}, {"threads", w.threads},
+    out.push_back({{"name", w.name}, {"host", w.host}, {"threads", w.threads}, {"kernel", w.kernel},
                    {"state", w.replica ? "busy" : "idle"},
                    {"replica", w.replica ? json(*w.replica) : json(nullptr)},
                    {"job", w.job ? json(w.job) : json(nullptr)},

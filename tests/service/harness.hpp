@@ -125,12 +125,13 @@ struct Pool {
   Coordinator co{dir, {"--heartbeat-ms", kPoolBeat, "--liveness", "5"}};
   std::vector<Process> workers;
   Pool() { EXPECT_TRUE(wait_ready(co.endpoint, 10)); }
-  Process& add_worker(const std::string& name, const std::vector<std::string>& extra = {}) {
+  Process& add_worker(const std::string& name, const std::vector<std::string>& extra = {},
+                      std::map<std::string, std::string> env = {}) {
     std::vector<std::string> argv{POWDEM_WORKER_PATH, "--connect", co.endpoint, "--threads", "1",
                                   "--heartbeat-ms", kPoolBeat, "--name", name};
     argv.insert(argv.end(), extra.begin(), extra.end());
-    workers.emplace_back(argv,
-                         dir.file(name + ".log"), std::map<std::string, std::string>{{"POWDEM_CACHE", POWDEM_TEST_CACHE}});
+    env.emplace("POWDEM_CACHE", POWDEM_TEST_CACHE);
+    workers.emplace_back(argv, dir.file(name + ".log"), env);
     return workers.back();
   }
   Output client(std::vector<std::string> args) const {

@@ -257,6 +257,54 @@ TEST(EndToEnd, ResultsDoNotDependOnWhichWorkerRanAReplica) {
   std::printf("[ info ] %d of 3 replica pairs ran on different workers\n", other_worker);
 }
 
+// Workers on hosts with different CPUs: each says which force kernel it runs (`workers`),
+// and a replica gives the same strength whichever kernel ran it (the engine's kernels do
+// the same IEEE operations in the same order: docs/MODEL.md, Determinism). The same job
+// runs first on a worker with the CPU's best kernel alone, then on one made to run the
+// baseline kernel (POWDEM_ISA=generic).
+TEST(EndToEnd, EitherForceKernelGivesTheSameResultsAndWorkersSayWhichTheyRun) {
+  Pool pool;
+  Process& best = pool.add_worker("best");
+  const auto listed = [&](std::size_t n) {
+    for (double t = 0; t < 20; t += 0.1) {
+      const json w = json::parse(pool.client({"workers", "--json"}).out);
+      if (w.size() >= n) return w;
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    return json::array();
+  };
+  json w = listed(1);
+  ASSERT_EQ(w.size(), 1u) << pool.logs();
+  const std::string best_kernel = w[0]["kernel"].get<std::string>();
+  EXPECT_TRUE(best_kernel == "avx2" || best_kernel == "generic") << best_kernel;
+  const long long first = pool.submit(spec(3));
+  ASSERT_EQ(pool.client({"wait", std::to_string(first), "--timeout", "240"}).code, 0) << pool.logs();
+  best.signal(SIGTERM);
+  ASSERT_TRUE(best.wait(30).has_value());
+
+  pool.add_worker("generic", {}, {{"POWDEM_ISA", "generic"}});
+  const long long second = pool.submit(spec(3));  // same spec, same job seed
+  ASSERT_EQ(pool.client({"wait", std::to_string(second), "--timeout", "240"}).code, 0) << pool.logs();
+  w = json::parse(pool.client({"workers", "--json"}).out);
+  const auto g = std::find_if(w.begin(), w.end(), [](const json& x) { return x["name"] == "generic"; });
+  ASSERT_NE(g, w.end()) << w.dump();
+  EXPECT_EQ((*g)["kernel"], "generic");
+  const Output text = pool.client({"workers"});
+  EXPECT_NE(text.out.find("KERNEL"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("generic "), std::string::npos) << text.out;
+
+  const json a = json::parse(pool.client({"results", std::to_string(first), "--json"}).out);
+  const json b = json::parse(pool.client({"results", std::to_string(second), "--json"}).out);
+  ASSERT_EQ(a.size(), 3u);
+  ASSERT_EQ(b.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(a[i]["worker"], "best");
+    EXPECT_EQ(b[i]["worker"], "generic");
+    EXPECT_EQ(a[i]["seed"], b[i]["seed"]);
+    EXPECT_EQ(a[i]["strength"], b[i]["strength"]) << "replica " << i << " (" << best_kernel << " against generic)";
+  }
+}
+
 TEST(EndToEnd, WorkerHelp) { EXPECT_EQ(run({POWDEM_WORKER_PATH, "--help"}).code, 0); }
 
 TEST(EndToEnd, PowdemRunLocalPool) {

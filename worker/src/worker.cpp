@@ -161,7 +161,12 @@ Worker::~Worker() {
 }
 
 json Worker::hello() const {
-  return {{"name", options_.name}, {"host", host_}, {"threads", options_.threads}, {"session", session_}};
+  // (kernel: the force kernel this CPU runs, avx2 or generic: speed only, the same bits)
+  return {{"name", options_.name},
+          {"host", host_},
+          {"threads", options_.threads},
+          {"kernel", dem::kernel_isa_name(dem::kernel_isa())},
+          {"session", session_}};
 }
 
 void Worker::connect() {
