@@ -151,6 +151,50 @@ TEST(Determinism, BitwiseIdenticalWithOneAndTwoThreads) {
 }
 
 namespace {
+// The compressed cluster on `threads` threads; after 300 steps, the particle farthest along
+// +x is given a velocity that carries it 1.2 half-skins in one step, outward (no contact on
+// the way), then 20 more steps. Returns the state and the rebuilds of the step after the
+// kick (0 or 1).
+struct Flung {
+  Snapshot state;
+  long long rebuilds_at_kick = 0;
+};
+Flung fling_with_threads(int threads) {
+  omp_set_num_threads(threads);
+  auto s = test::cluster(8, dem::Physics{true, true, false, true}, 50e-9, 11, 1.98, 5.0);
+  s.set_thread_policy({false});
+  s.run(300);
+  std::size_t far = 0;
+  for (std::size_t i = 0; i < s.particles().size(); ++i)
+    if (s.particles().x[i].x() > s.particles().x[far].x()) far = i;
+  const double half_skin = 0.5 * 0.1 * 2 * 50e-9;  // (the fixture's skin)
+  s.set_velocity(far, Vec3(1.2 * half_skin / s.time_step(), 0, 0));
+  const long long before = s.rebuild_count();
+  s.step();
+  const long long at_kick = s.rebuild_count() - before;
+  s.run(20);
+  omp_set_num_threads(2);
+  return {{s.particles().x, s.particles().f, s.particles().w, s.break_log().size()}, at_kick};
+}
+}  // namespace
+
+// With two or more threads a step whose drift bound (docs/MODEL.md, Neighbour search) says
+// it cannot rebuild runs without the threads meeting after the kick. A velocity set between
+// steps must drop that bound: here it makes the very next step rebuild, as on one thread,
+// and the trajectories stay the same bits. (Were the bound kept, the step would skip the
+// check; the engine then stops with a logic_error after that step's kick.)
+TEST(Determinism, AVelocitySetBetweenStepsStillRebuildsOnTheSameStep) {
+  const Flung a = fling_with_threads(1);
+  EXPECT_EQ(a.rebuilds_at_kick, 1);
+  for (int threads : {2, 3}) {
+    Flung b;
+    ASSERT_NO_THROW(b = fling_with_threads(threads)) << threads << " threads";
+    EXPECT_EQ(b.rebuilds_at_kick, 1) << threads << " threads";
+    ASSERT_NO_FATAL_FAILURE(expect_same_bits(a.state, b.state, "threads " + std::to_string(threads)));
+  }
+}
+
+namespace {
 // A periodic cell of adhesive frictional spheres squeezed along z by the affine velocity
 // field (the compaction scene's kinematics: the batched contact loop's affine version).
 // bonds: the pairs touching halfway are bonded, and the rest of the squeeze loads and

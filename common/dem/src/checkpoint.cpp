@@ -157,6 +157,7 @@ std::vector<std::uint8_t> System::save_state() const {
 }
 
 void System::restore_state(std::span<const std::uint8_t> bytes) {
+  impl_->drift_bound_valid = false;  // (Impl::drift_bound_d2)
   ByteReader r(bytes, "engine state");
   r.header(kMagic, kVersion);
   Impl s = *impl_;  // decoded into a copy: on any error the System stays as it was

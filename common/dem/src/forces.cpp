@@ -116,6 +116,7 @@ struct alignas(64) ThreadResults {  // (a cache line of its own per thread)
   std::vector<std::uint32_t> platen_touching[kMaxPlatens];  // owned particles touching platen s, ascending
   std::size_t first_bad = std::numeric_limits<std::size_t>::max();
   int leaving = 0;
+  double v_next_max2 = 0.0;  // largest |v + dt/2 f/m|^2 after the second kick: the next kick's (Impl::drift_bound_d2)
 };
 }  // namespace
 
@@ -936,6 +937,7 @@ struct ParticleFinish {
   bool friction;
   double beta, h_dt, half;
   bool kick, check_domain, freeze;
+  bool next_bound;  // v_next_max2 wanted (steps on more than one thread: Impl::drift_bound_d2)
   double esc2;  // (escape_speed_limit x wave speed)^2 = limit^2 E V / m
 
   // A platen's plane and contact arrays, copied into locals per pass.
@@ -1000,6 +1002,7 @@ struct ParticleFinish {
     for (std::size_t s = 0; s < nplat; ++s)
       pls[s] = {platens[s].point, platens[s].normal, platens[s].velocity, contacts[s].touching.data(),
                 contacts[s].tangential.data(), contacts[s].force.data(), contacts[s].torque.data()};
+    double v_next_max2 = my.v_next_max2;
     auto one = [&](std::size_t q) {
       Vec3 F = Fv[q];
       Vec3 T = Vec3::Zero();
@@ -1020,7 +1023,11 @@ struct ParticleFinish {
         platen_contact<Rot>(pl, s, q, h, F, T, my);
       }
       Fv[q] = F;
-      if (kick) Vv[q] += half * inv_m[q] * F;
+      if (kick) {
+        const Vec3 dv = half * inv_m[q] * F;
+        Vv[q] += dv;
+        if (next_bound) v_next_max2 = std::max(v_next_max2, (Vv[q] + dv).squaredNorm());  // (the next kick's velocity)
+      }
       if constexpr (Rot) {
         Tv[q] = T;
         if (kick) Wv[q] += half * inv_I[q] * T;
@@ -1041,6 +1048,7 @@ struct ParticleFinish {
     wait_walks();
     clock.lap(PassPhase::WaitWalks);
     for (std::size_t r = rb; r < re; ++r) one(tp.receivers[r]);
+    my.v_next_max2 = v_next_max2;
     // The platen totals are summed in particle order (force_pass): with receivers finished
     // last, the lists need sorting; without (one thread, the first range) they are in order.
     if (rb < re)
@@ -1061,6 +1069,16 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   const double rebuild_limit = rebuild_d2();
   // Contacts change as the sample deforms: the cost-balanced partition is redone now and then.
   const bool stale_partition = nth > 1 && step_count - partition.made_at_step >= ThreadPartition::kMaxAge;
+  // A step that can neither rebuild (the bound of the last step's drifts and of the
+  // velocities this kick gives, Impl::drift_bound_d2, is below the limit, with a margin far
+  // above rounding) nor repartition: its threads do not meet after the kick. Each waits
+  // only for the later ranges' kicks, whose ghosts its walk reads (`kicked`); the last
+  // waits for none. The same results as with the barrier: that step would not rebuild.
+  const bool bounded = drift_bound_valid;
+  drift_bound_valid = false;  // (set again at the end of a step that completes)
+  const bool free_kick = stepping && nth > 1 && bounded && partition.valid && partition.threads == nth &&
+                         !stale_partition && drift_bound_d2 < rebuild_limit * (1.0 - 1e-3);
+  const std::unique_ptr<DoneFlag[]> kicked(free_kick ? new DoneFlag[std::size_t(nth)] : nullptr);
   bool rebuilt = false;
   std::exception_ptr error;
 
@@ -1071,7 +1089,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   const KernelIsa isa = kernel_isa();
   const ParticleFinish finish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
                               physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
-                              stepping, guards.check_domain, guards.freeze_escaped,
+                              stepping, guards.check_domain, guards.freeze_escaped, stepping && nth > 1,
                               guards.escape_speed_limit * guards.escape_speed_limit * material.E * 4.0 / 3.0 * dem::pi};
 
   // One thread's share of the pass. On one thread it is called directly: an OpenMP region
@@ -1088,6 +1106,23 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       if constexpr (Rot) stream_store(tp.ghost_w[g], p.w[q]);
     }
     stream_fence();  // (every call is followed by a barrier)
+  };
+  // The same ghosts before the kick, in a step whose threads do not meet after it
+  // (free_kick): the state each receiver will have after the first kick, computed as
+  // kick_drift computes it (the same operations, so the same bits), so that the earlier
+  // ranges' walks can start as soon as their own kicks end rather than after this whole
+  // kick. kick_drift then does the receivers again, with the rest.
+  const auto write_kicked_ghosts = [&](const int tid) {
+    ThreadPartition& tp = partition;
+    const double half = 0.5 * dt;
+    for (std::size_t g = tp.receiver_begin[std::size_t(tid)]; g < tp.receiver_begin[std::size_t(tid) + 1]; ++g) {
+      const std::uint32_t q = tp.receivers[g];
+      const Vec3 v = p.v[q] + half * p.inv_m[q] * p.f[q];
+      stream_store(tp.ghost_x[g], Vec3(p.x[q] + dt * v));
+      stream_store(tp.ghost_v[g], v);
+      if constexpr (Rot) stream_store(tp.ghost_w[g], Vec3(p.w[q] + half * p.inv_I[q] * p.t[q]));
+    }
+    stream_fence();  // (before the kicked flag, a release store)
   };
   const bool timing = time_phases;
   std::vector<PhaseSlot> phase(timing ? std::size_t(nth) : 0);
@@ -1117,42 +1152,45 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       const bool same = partition.valid && partition.threads == nth;
       const std::size_t b = same ? partition.particle_begin[std::size_t(tid)] : N * std::size_t(tid) / std::size_t(nth);
       const std::size_t e = same ? partition.particle_begin[std::size_t(tid) + 1] : N * std::size_t(tid + 1) / std::size_t(nth);
+      if (free_kick) {
+        write_kicked_ghosts(tid);
+        kicked[std::size_t(tid)].set();
+      }
       drift_max[std::size_t(tid)] = kick_drift<Rot>(p, x_at_build, b, e, dt);
       // (after a new partition, and after a rebuild, they are written again below)
-      if (!repartition) write_ghosts(tid);
+      if (!repartition && !free_kick) write_ghosts(tid);
       clock.lap(PassPhase::Kick);
-      if (tid == 0) {
-        for (auto& pl : platens) pl.point += dt * pl.velocity;
-        ++step_count;
-        time += dt;
-      }
       if (measure) t_kicked = PhaseClock::now();
-      barrier.wait();
-      // A rebuild when some particle moved more than half the skin (less under cell strain:
-      // rebuild_d2) relative to the cell map since the last one:
-      // every thread reads the same maxima, so all take the same branch.
-      const bool rebuild = *std::max_element(drift_max.begin(), drift_max.end()) > rebuild_limit;
-      if (rebuild || repartition) {
-        measure = false;
-        if (rebuild) {
-          if (tid == 0) {
-            rebuilt = true;
-            try { build_begin(nth); } catch (...) { error = std::current_exception(); }
+      if (free_kick) {
+        for (int u = tid + 1; u < nth; ++u) kicked[std::size_t(u)].wait();
+      } else {
+        barrier.wait();
+        // A rebuild when some particle moved more than half the skin (less under cell strain:
+        // rebuild_d2) relative to the cell map since the last one:
+        // every thread reads the same maxima, so all take the same branch.
+        const bool rebuild = *std::max_element(drift_max.begin(), drift_max.end()) > rebuild_limit;
+        if (rebuild || repartition) {
+          measure = false;
+          if (rebuild) {
+            if (tid == 0) {
+              rebuilt = true;
+              try { build_begin(nth); } catch (...) { error = std::current_exception(); }
+            }
+            barrier.wait();
+            if (!error) build_candidates(tid, nth);
+            barrier.wait();
+          }
+          if (tid == 0 && !error) {
+            try {
+              if (rebuild) build_end();
+              partition_threads(nth);
+            } catch (...) { error = std::current_exception(); }
           }
           barrier.wait();
-          if (!error) build_candidates(tid, nth);
-          barrier.wait();
-        }
-        if (tid == 0 && !error) {
-          try {
-            if (rebuild) build_end();
-            partition_threads(nth);
-          } catch (...) { error = std::current_exception(); }
-        }
-        barrier.wait();
-        if (!error && nth > 1) {
-          write_ghosts(tid);
-          barrier.wait();
+          if (!error && nth > 1) {
+            write_ghosts(tid);
+            barrier.wait();
+          }
         }
       }
     }
@@ -1206,6 +1244,11 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     }
     if (timing) phase[std::size_t(tid)].end = clock.t;
   };
+  if (stepping) {  // (nothing in the kicks reads these)
+    for (auto& pl : platens) pl.point += dt * pl.velocity;
+    ++step_count;
+    time += dt;
+  }
   if (nth == 1) {
     share(0);
   } else {
@@ -1272,6 +1315,20 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   int leaving = 0;
   for (const auto& r : results) { first_bad = std::min(first_bad, r.first_bad); leaving += r.leaving; }
   finish_particles(first_bad, leaving);
+  if (stepping && nth > 1) {
+    // The bound for the next step (Impl::drift_bound_d2): |x' - x_b| <= |x - x_b| + dt |v'|,
+    // from this kick's drifts (0 after a rebuild: x_at_build is x) and the next kick's
+    // velocities (frozen particles stay put).
+    const double d2 = rebuilt ? 0.0 : *std::max_element(drift_max.begin(), drift_max.end());
+    if (free_kick && d2 > rebuild_limit)
+      throw std::logic_error("engine: step " + std::to_string(step_count) +
+                             " should have rebuilt the neighbour list: its drift bound was wrong");
+    double v2 = 0.0;
+    for (const auto& r : results) v2 = std::max(v2, r.v_next_max2);
+    const double bound = std::sqrt(d2) + dt * std::sqrt(v2);
+    drift_bound_d2 = bound * bound;
+    drift_bound_valid = std::isfinite(drift_bound_d2);
+  }
   return rebuilt;
 }
 

@@ -177,6 +177,15 @@ struct System::Impl {
   // Squared displacement (relative to the cell's affine motion) beyond which a particle
   // triggers a rebuild: (skin/2)^2 without cell strain since the build, less with it.
   double rebuild_d2() const;
+  // An upper bound of the largest squared drift (as the first kick of the next step will
+  // compute it against x_at_build) made at the end of each step's force pass, from the
+  // drifts of its kick and the velocities the next kick will give: (sqrt(D) + dt |v'|)^2.
+  // While it is below rebuild_d2(), the next step cannot rebuild, so its threads need not
+  // meet after the kick (forces.cpp, force_pass). Every setter that changes what the next
+  // kick computes (positions, velocities, masses, the time step, the cell) clears it
+  // (drift_bound_valid), as does any pass that is not a step.
+  double drift_bound_d2 = 0.0;
+  bool drift_bound_valid = false;
   std::vector<BreakEvent> breaks;
   std::vector<std::uint8_t> frozen;      // left the domain and frozen (Guards::freeze_escaped)
   std::vector<std::uint32_t> escaped;    // the frozen ones, in order

@@ -73,6 +73,7 @@ double System::contact_time(PlatenContact platen_contact, double h_ref_over_R) c
 }
 
 void System::set_time_step(double dt) {
+  impl_->drift_bound_valid = false;  // (Impl::drift_bound_d2)
   if (!(dt > 0.0) || !std::isfinite(dt)) throw std::invalid_argument("time step must be finite and > 0");
   impl_->dt = dt;
 }
@@ -197,12 +198,14 @@ void check_settable(const System::Impl& s, std::size_t i) {
 }  // namespace
 
 void System::set_position(std::size_t i, const Vec3& x) {
+  impl_->drift_bound_valid = false;  // (Impl::drift_bound_d2)
   auto& s = *impl_;
   check_settable(s, i);
   s.particles.x[i] = x;
   if (!s.need_build && (x - s.x_at_build[i]).squaredNorm() > s.rebuild_d2()) s.need_build = true;
 }
 void System::set_velocity(std::size_t i, const Vec3& v) {
+  impl_->drift_bound_valid = false;  // (Impl::drift_bound_d2)
   check_settable(*impl_, i);
   impl_->particles.v[i] = v;
 }
@@ -214,6 +217,7 @@ const Domain& System::domain() const { return impl_->domain; }
 const Physics& System::physics() const { return impl_->physics; }
 const Material& System::material() const { return impl_->material; }
 void System::set_material(const Material& m) {
+  impl_->drift_bound_valid = false;  // (Impl::drift_bound_d2)
   impl_->material = m;
   impl_->model = ContactModel(m);
   impl_->pair_constants();  // bridge damping depends on the material
@@ -223,6 +227,7 @@ void System::set_thread_policy(const ThreadPolicy& policy) { impl_->tuner.adapti
 int System::threads_last_step() const { return impl_->last_threads; }
 
 void System::set_box(const Vec3& lo, const Vec3& hi) {
+  impl_->drift_bound_valid = false;  // (Impl::drift_bound_d2)
   auto& s = *impl_;
   const Vec3 L0 = s.domain.lengths(), L1 = hi - lo;
   // With a strain rate set, the build positions follow the map and the rebuild check adds
@@ -245,6 +250,7 @@ void System::set_box(const Vec3& lo, const Vec3& hi) {
 }
 
 void System::set_strain_rate(const Vec3& rate) {
+  impl_->drift_bound_valid = false;  // (Impl::drift_bound_d2)
   auto& s = *impl_;
   for (int k = 0; k < 3; ++k) {
     if (!std::isfinite(rate[k])) throw std::invalid_argument("strain rate must be finite");
