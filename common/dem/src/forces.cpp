@@ -1165,6 +1165,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
         for (int u = tid + 1; u < nth; ++u) kicked[std::size_t(u)].wait();
       } else {
         barrier.wait();
+        clock.lap(PassPhase::Barrier);
         // A rebuild when some particle moved more than half the skin (less under cell strain:
         // rebuild_d2) relative to the cell map since the last one:
         // every thread reads the same maxima, so all take the same branch.
@@ -1191,6 +1192,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
             write_ghosts(tid);
             barrier.wait();
           }
+          clock.lap(PassPhase::Rebuild);
         }
       }
     }

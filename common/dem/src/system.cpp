@@ -302,7 +302,7 @@ std::vector<PairView> System::interacting_pairs() const {
 }
 
 const char* pass_phase_name(PassPhase phase) {
-  static constexpr const char* names[kPassPhases] = {"fork", "kick", "barrier", "walk",
+  static constexpr const char* names[kPassPhases] = {"fork", "kick", "barrier", "rebuild", "walk",
                                                      "particles", "wait_walks", "receivers", "join"};
   return names[int(phase)];
 }

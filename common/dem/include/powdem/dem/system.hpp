@@ -104,13 +104,14 @@ void set_kernel_isa(KernelIsa isa);
 
 // The phases of a force pass, per thread, for speed diagnostics (System::phase_times):
 // fork (from the pass's start until the thread runs), first kick and drift (with the ghost
-// copies a range writes for the others), barrier (waiting for the other threads' kicks, and
-// neighbour rebuilds and repartitions), walk of the pairs (with the copy of the ghosts it
-// reads), the particles that receive no boundary contribution (platens, second kick,
-// guards), wait for the earlier ranges' walks, the receiving particles, join (from the
-// thread's end until the pass's region ends).
-enum class PassPhase { Fork, Kick, Barrier, Walk, Particles, WaitWalks, Receivers, Join };
-inline constexpr int kPassPhases = 8;
+// copies a range writes for the others), barrier (waiting for the other threads' kicks, or
+// in a step that cannot rebuild for the later ranges' ghosts only), rebuild (neighbour
+// rebuilds and repartitions, with their barriers: in the few steps that have them), walk of
+// the pairs (with the copy of the ghosts it reads), the particles that receive no boundary
+// contribution (platens, second kick, guards), wait for the earlier ranges' walks, the
+// receiving particles, join (from the thread's end until the pass's region ends).
+enum class PassPhase { Fork, Kick, Barrier, Rebuild, Walk, Particles, WaitWalks, Receivers, Join };
+inline constexpr int kPassPhases = 9;
 const char* pass_phase_name(PassPhase phase);  // "fork", "kick", ...
 struct PhaseTimes {
   long long passes = 0;                                   // force passes timed
