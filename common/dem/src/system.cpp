@@ -227,16 +227,20 @@ void System::set_thread_policy(const ThreadPolicy& policy) { impl_->tuner.adapti
 int System::threads_last_step() const { return impl_->last_threads; }
 
 void System::set_box(const Vec3& lo, const Vec3& hi) {
-  impl_->drift_bound_valid = false;  // (Impl::drift_bound_d2)
   auto& s = *impl_;
   const Vec3 L0 = s.domain.lengths(), L1 = hi - lo;
   // With a strain rate set, the build positions follow the map and the rebuild check adds
   // the strain separately (rebuild_d2). Without, set_box users (packing) keep the plain
   // displacement test, conservative under strain, and their results bit for bit.
   const bool mapped_build = s.strain_rate != Vec3::Zero() && s.x_at_build.size() == s.particles.size();
+  // The drift bound (Impl::drift_bound_d2): mapped with the build positions, each drift's
+  // component k scales by f_k, so the bound by the largest stretch squared (compression
+  // leaves it); otherwise the positions move against the build's: dropped.
+  if (!mapped_build) s.drift_bound_valid = false;
   for (int k = 0; k < 3; ++k) {
     if (!s.domain.periodic[k]) continue;
     const double f = L1[k] / L0[k];
+    if (mapped_build && f > 1.0) s.drift_bound_d2 *= f * f;
     for (auto& x : s.particles.x) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * f;
     if (mapped_build) {
       for (auto& x : s.x_at_build) x[k] = lo[k] + (x[k] - s.domain.lo[k]) * f;
