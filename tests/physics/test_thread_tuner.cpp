@@ -94,6 +94,26 @@ TEST(ThreadTuner, BusyCoreFallsBackToOneThreadDespiteTheSlowStart) {
   EXPECT_LT(r.wall, 1.03 * 10000 * 1.0e-3);
 }
 
+// What powdem-bench --background-load shows on this project's 2-core VM (docs/BENCHMARKS.md,
+// issue 12 session 14): with another process busy on one core, every step of two threads
+// takes ~8 ms (it waits for a scheduler tick or two), one thread 0.6 ms. The first probe
+// comes once the measured steps add up to 20 ms, not after 12 of them (~0.1 s, 7 % of a
+// 2000-step run).
+TEST(ThreadTuner, ABusyCoreIsLeftWithinAFewStepsOfTheStart) {
+  ThreadTuner t;
+  Noise n;
+  const TunerRun r = drive(
+      t, 2, 2000, [&](int th, double s, double, long long) { return th >= 2 ? 8e-3 * n() : (s < 15e-3 ? 2.4e-3 : 0.6e-3) * n(); },
+      0, 0.0, 1, 0.0);
+  EXPECT_EQ(t.current(), 1);
+  ASSERT_GE(r.switched_to_at, 0.0);
+  // 2 steps skipped, 3 measured (24 ms): the first one-thread step before 50 ms
+  EXPECT_LT(r.switched_to_at, 0.05);
+  EXPECT_LE(r.steps.at(2), 6);
+  // one fixed thread: 2000 steps at 0.6 ms; the adaptive run within 5 % of it
+  EXPECT_LT(r.wall, 1.05 * 2000 * 0.6e-3);
+}
+
 TEST(ThreadTuner, LoadArrivingMidRunIsDetectedWithinAFewDozenSteps) {
   ThreadTuner t;
   Noise n;

@@ -90,7 +90,11 @@ class DoneFlag {
 //    busy host two threads can take 40x as long per step as one: a full window would cost
 //    more than it could find); so is one whose mean after kMeasureSteps steps and
 //    kWarmSeconds is kLose times the current's (one thread on an idle machine).
-//  - Schedule: the first probe after kMeasureSteps steps; then after `period` seconds of
+//  - Schedule: the first probe after kMeasureSteps steps, or as soon as the steps measured
+//    since the start (after its first kWarmSteps) add up to kPreemptSeconds: on a host with
+//    a busy core every step of two threads waits for a scheduler tick or two (8 ms against
+//    0.6 ms on one thread for 5000 particles, powdem-bench --background-load), and 12 of
+//    them cost a 2000-step run 7 %; then after `period` seconds of
 //    steps (and at least kMinSteps steps), the period doubling from kBasePeriod up to
 //    kMaxPeriod while probes confirm the choice (so a stable choice costs ever less;
 //    quadrupling when every candidate was dropped as hopeless), back
@@ -159,8 +163,9 @@ class ThreadTuner {
     }
     if (threads != current_) return;
     ++steady_steps_;
-    // (rebuilds, and the first kWarmSeconds after a probe, while the threads settle)
-    if (rebuilt || clock_ - last_end_ < kWarmSeconds) return;
+    // (rebuilds, the first kWarmSteps steps from the start (the threads' creation, cold
+    // caches) and the first kWarmSeconds after a probe, while the threads settle)
+    if (rebuilt || steady_steps_ <= start_skip_ || clock_ - last_end_ < kWarmSeconds) return;
     if (recent_.size() == kKeep) recent_.erase(recent_.begin());
     recent_.push_back(seconds);
   }
@@ -192,10 +197,11 @@ class ThreadTuner {
     current_ = max_threads;
     recent_.clear();
     probing_ = false;
-    period_ = 0.0;  // first probe: after kMeasureSteps steps
+    period_ = 0.0;  // first probe: after kMeasureSteps steps (or kPreemptSeconds)
     reference_ = 0.0;
     steady_steps_ = 0;
-    last_end_ = clock_;
+    start_skip_ = kWarmSteps;
+    last_end_ = clock_ - kWarmSeconds;
   }
   bool preempted() const {
     if (current_ <= 1 || reference_ <= 0.0) return false;
@@ -205,7 +211,11 @@ class ThreadTuner {
     return w.n >= kPreemptSteps && w.sum >= kPreemptSeconds && w.mean() > kPreempt * reference_;
   }
   bool probe_due() const {
-    if (period_ == 0.0) return recent_.size() >= kMeasureSteps;
+    if (period_ == 0.0) {
+      double sum = 0.0;
+      for (const double s : recent_) sum += s;
+      return recent_.size() >= kMeasureSteps || (recent_.size() >= 2 && sum >= kPreemptSeconds);
+    }
     if (preempted()) return true;
     return steady_steps_ >= kMinSteps && clock_ - last_end_ >= period_ && !recent_.empty();
   }
@@ -251,11 +261,12 @@ class ThreadTuner {
     reference_ = best_m;
     recent_.clear();
     steady_steps_ = 0;
+    start_skip_ = 0;
     last_end_ = clock_;
   }
 
   int max_ = 0, current_ = 1;
-  long long probes_ = 0, steady_steps_ = 0;
+  long long probes_ = 0, steady_steps_ = 0, start_skip_ = 0;
   double clock_ = 0.0, last_end_ = 0.0, period_ = 0.0, reference_ = 0.0, base_ = 0.0;
   std::vector<int> candidates_;
   std::vector<double> recent_;
