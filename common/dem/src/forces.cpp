@@ -136,8 +136,12 @@ constexpr double kFarPairCost = 1.0, kContactCost = 16.0, kBridgeCost = 24.0, kP
 // of 0/0-40/20 (session 12: agglomerate +2 %, aggregate +1 %; 10/5 is 1 % better still on
 // the aggregate, 1 % worse on the agglomerate). Since the boundary pairs' staging is
 // compiled apart from the others' (walk_batched), 12 and 6 (of 10-20): agglomerate and
-// aggregate +1.5 % (session 13).
-constexpr double kBoundaryPairCost = 12.0, kReceiverCost = 6.0;
+// aggregate +1.5 % (session 13). Since a step that cannot rebuild has no barrier after the
+// kick and the receivers' ghosts are computed before the rest of it (force_pass), the
+// receiver's owner ended each step 5-10 us after the other thread: a receiver at 30 (of
+// 6-40) balances both scenes (the first thread's idle time at the end 5-10 -> ~0-2 us per
+// step; median step -2.7 % on the shared agglomerate and aggregate, session 14).
+constexpr double kBoundaryPairCost = 12.0, kReceiverCost = 30.0;
 // Measured speeds (ThreadPartition::busy): at least this many ordinary steps per partition,
 // and shares by speed only when two threads' speeds differ by more than this fraction.
 constexpr long long kSpeedPasses = 50;
