@@ -8,6 +8,9 @@
 # Prints: the pool's wall time, its crush-loop particle-steps per second (coordinator,
 # preparation and scheduling included), the ratio to WORKERS x the one-thread figure of the
 # same replicas run alone, and the scheduling efficiency sum(replica wall) / (WORKERS x wall).
+# The replicas alone run both before and after the pool (the host's speed drifts by tens of
+# per cent within minutes: one reference after the pool gave 0.87 and 1.05 in two runs ten
+# minutes apart); the ratio uses the median of both sets, and each set's median is printed.
 #   bench/pool_time.sh [BUILD_DIR] [REPLICAS] [WORKERS] [REFERENCE]
 set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -29,14 +32,18 @@ spec 1 > "$tmp/warm.json"
 spec "$replicas" > "$tmp/spec.json"
 cd "$tmp"
 "$powdem" run warm.json --workers 1 --db warm.db --out warm > /dev/null 2>&1
+reference_runs() {  # $1: before or after
+  for i in $(seq 0 $((reference - 1))); do
+    OMP_NUM_THREADS=1 "$powdem" sim spec.json --replica "$i" --threads 1 --out "ref-$1-$i" > /dev/null 2>&1
+  done
+}
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
+reference_runs before
 t0=$(date +%s.%N)
 "$powdem" run spec.json --workers "$workers" --threads 1 --db pool.db --out pool > pool.out 2> pool.err
 t1=$(date +%s.%N)
 echo "load average after the pool: $(cut -d' ' -f1-3 /proc/loadavg)"
-for i in $(seq 0 $((reference - 1))); do
-  OMP_NUM_THREADS=1 "$powdem" sim spec.json --replica "$i" --threads 1 --out "ref-$i" > /dev/null 2>&1
-done
+reference_runs after
 echo "load average after the reference runs: $(cut -d' ' -f1-3 /proc/loadavg)"
 python3 - "$t0" "$t1" "$workers" "$reference" <<'PY'
 import json, sqlite3, statistics, sys
@@ -48,16 +55,15 @@ rows = db.execute("SELECT json_extract(result, '$.steps'), json_extract(result, 
 failed = db.execute("SELECT COUNT(*) FROM replicas WHERE state != 'done'").fetchone()[0]
 ps = sum(s * p for s, p, _, _ in rows)
 busy = sum(w for _, _, w, _ in rows)
-ref = []
-for i in range(reference):
-    r = json.load(open(f"ref-{i}/result.json"))
-    ref.append(r["particle_steps_per_second"])
-ref_pps = statistics.median(ref)
-ref_wall = [json.load(open(f"ref-{i}/result.json"))["wall_seconds"] for i in range(reference)]
+ref = {w: [json.load(open(f"ref-{w}-{i}/result.json")) for i in range(reference)] for w in ("before", "after")}
+ref_pps = statistics.median([r["particle_steps_per_second"] for w in ref for r in ref[w]])
+ref_wall = [r["wall_seconds"] for w in ref for r in ref[w]]
+side = {w: statistics.median([r["particle_steps_per_second"] for r in ref[w]]) for w in ref}
 print(f"{len(rows)} replicas done, {failed} not done, on {workers} workers of 1 thread: wall {wall:.1f} s")
 print(f"pool: {ps:.3g} crush-loop particle-steps in {wall:.1f} s = {ps / wall:.3g} particle-steps/s")
-print(f"alone (median of {reference} replicas, one thread): {ref_pps:.3g} particle-steps/s "
-      f"(crush loop; replica wall {statistics.median(ref_wall):.2f} s with preparation)")
+print(f"alone (median of {reference} replicas before and {reference} after the pool, one thread): {ref_pps:.3g} "
+      f"particle-steps/s (before {side['before']:.3g}, after {side['after']:.3g}; crush loop; replica wall "
+      f"{statistics.median(ref_wall):.2f} s with preparation)")
 print(f"pool / ({workers} x alone) = {ps / wall / (workers * ref_pps):.2f} (target >= 0.90)")
 print(f"scheduling efficiency sum(replica wall) / ({workers} x wall) = {busy / (workers * wall):.2f}")
 print(f"goal: {len(rows)} replicas in <= 180 s: {'met' if wall <= 180 and len(rows) == 100 else 'not met'}")
