@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <functional>
+#include <random>
 #include <string>
 #include <omp.h>
 #include <Eigen/Geometry>
@@ -232,6 +233,51 @@ TEST(Determinism, PeriodicCellBitwiseIdenticalWithOneTwoAndThreeThreads) {
   for (int threads : {2, 3}) {
     const Snapshot b = run_periodic_cell(threads);
     ASSERT_NO_FATAL_FAILURE(expect_same_bits(a, b, "threads " + std::to_string(threads)));
+  }
+}
+
+namespace {
+// A dilute periodic gas (100 spheres of 10 nm in a 1.3 um cube, 15 m/s in random
+// directions: no contact on the way) stretched along z by 1 % per step under a strain rate
+// (unloading, far faster than any scene does it). Each stretch maps the build positions
+// with the particles, so a particle's drift since the build grows by the stretch as well as
+// by its motion: the drift bound of the next step (docs/MODEL.md, Neighbour search) must
+// be scaled by the stretch, not kept as it was. Returns the state and the rebuilds.
+std::pair<Snapshot, long long> run_stretched_cell(int threads) {
+  omp_set_num_threads(threads);
+  const double R = 10e-9, L = 1.3e-6;
+  const auto [x, r, dom] = test::periodic_gas(100, L, R, 9);
+  dem::System s(dem::Particles::spheres(x, r, 6000.0, 1.0), dom, test::material(true),
+                dem::Physics{true, true, false, true}, 10e-9);
+  s.set_thread_policy({false});
+  s.set_time_step(1e-12);
+  std::mt19937_64 gen(3);
+  std::normal_distribution<double> g(0.0, 1.0);
+  for (std::size_t i = 0; i < s.particles().size(); ++i) {
+    const Vec3 d(g(gen), g(gen), g(gen));
+    s.set_velocity(i, 15.0 * d.normalized());
+  }
+  const double stretch = 1.01;
+  s.set_strain_rate(Vec3(0.0, 0.0, std::log(stretch) / s.time_step()));
+  double Lz = L;
+  for (int k = 0; k < 400; ++k) {
+    Lz *= stretch;
+    s.set_box(Vec3::Zero(), Vec3(L, L, Lz));
+    s.step();
+  }
+  omp_set_num_threads(2);
+  return {{s.particles().x, s.particles().f, s.particles().w, s.break_log().size()}, s.rebuild_count()};
+}
+}  // namespace
+
+TEST(Determinism, AStretchingPeriodicCellRebuildsOnTheSameStepsWithEveryThreadCount) {
+  const auto [a, rebuilds] = run_stretched_cell(1);
+  EXPECT_GE(rebuilds, 3) << "the stretch should force rebuilds";
+  for (int threads : {2, 3}) {
+    std::pair<Snapshot, long long> b;
+    ASSERT_NO_THROW(b = run_stretched_cell(threads)) << threads << " threads";
+    EXPECT_EQ(b.second, rebuilds) << threads << " threads";
+    ASSERT_NO_FATAL_FAILURE(expect_same_bits(a, b.first, "threads " + std::to_string(threads)));
   }
 }
 
