@@ -128,12 +128,27 @@ void expect_same_bits(const Snapshot& a, const Snapshot& b, const std::string& w
     ASSERT_EQ(a.w[i], b.w[i]) << what << ": particle " << i;
   }
 }
+Snapshot snapshot(const dem::System& s) {
+  return {s.particles().x, s.particles().f, s.particles().w, s.break_log().size()};
+}
+// A periodic cell strained along z by `factor` per step (set_box before each step, under
+// the strain rate that matches it), `steps` steps; each(k) after step k.
+void strain_cell_z(dem::System& s, double L, double factor, int steps, const std::function<void(int)>& each = {}) {
+  s.set_strain_rate(Vec3(0.0, 0.0, std::log(factor) / s.time_step()));
+  double Lz = L;
+  for (int k = 0; k < steps; ++k) {
+    Lz *= factor;
+    s.set_box(Vec3::Zero(), Vec3(L, L, Lz));
+    s.step();
+    if (each) each(k);
+  }
+}
 Snapshot run_with_threads(int threads, dem::Physics ph, double spacing = 1.98) {
   omp_set_num_threads(threads);
   auto s = test::cluster(8, ph, 50e-9, 11, spacing, 5.0);
   s.run(1500);
   omp_set_num_threads(2);
-  return {s.particles().x, s.particles().f, s.particles().w, s.break_log().size()};
+  return snapshot(s);
 }
 }  // namespace
 
@@ -175,7 +190,7 @@ Flung fling_with_threads(int threads) {
   const long long at_kick = s.rebuild_count() - before;
   s.run(20);
   omp_set_num_threads(2);
-  return {{s.particles().x, s.particles().f, s.particles().w, s.break_log().size()}, at_kick};
+  return {snapshot(s), at_kick};
 }
 }  // namespace
 
@@ -211,17 +226,11 @@ Snapshot run_periodic_cell(int threads = 2, bool bonds = false) {
   dem::System s(dem::Particles::spheres(x, r, 6000.0, 1.0), dom, m, dem::Physics{true, true, bonds, true}, 10e-9,
                 guards);
   s.set_time_step(0.2 * s.contact_time(dem::PlatenContact::Excluded));
-  const double shrink = 0.9995;
-  s.set_strain_rate(Vec3(0.0, 0.0, std::log(shrink) / s.time_step()));
-  double Lz = L;
-  for (int k = 0; k < 400; ++k) {
-    Lz *= shrink;
-    s.set_box(Vec3::Zero(), Vec3(L, L, Lz));
-    s.step();
+  strain_cell_z(s, L, 0.9995, 400, [&](int k) {
     if (bonds && k == 200) { EXPECT_GT(s.bond_touching_pairs(1e-9), 20u); }
-  }
+  });
   omp_set_num_threads(2);
-  return {s.particles().x, s.particles().f, s.particles().w, s.break_log().size()};
+  return snapshot(s);
 }
 }  // namespace
 
@@ -257,16 +266,9 @@ std::pair<Snapshot, long long> run_stretched_cell(int threads) {
     const Vec3 d(g(gen), g(gen), g(gen));
     s.set_velocity(i, 15.0 * d.normalized());
   }
-  const double stretch = 1.01;
-  s.set_strain_rate(Vec3(0.0, 0.0, std::log(stretch) / s.time_step()));
-  double Lz = L;
-  for (int k = 0; k < 400; ++k) {
-    Lz *= stretch;
-    s.set_box(Vec3::Zero(), Vec3(L, L, Lz));
-    s.step();
-  }
+  strain_cell_z(s, L, 1.01, 400);
   omp_set_num_threads(2);
-  return {{s.particles().x, s.particles().f, s.particles().w, s.break_log().size()}, s.rebuild_count()};
+  return {snapshot(s), s.rebuild_count()};
 }
 }  // namespace
 

@@ -265,16 +265,9 @@ TEST(EndToEnd, ResultsDoNotDependOnWhichWorkerRanAReplica) {
 TEST(EndToEnd, EitherForceKernelGivesTheSameResultsAndWorkersSayWhichTheyRun) {
   Pool pool;
   Process& best = pool.add_worker("best");
-  const auto listed = [&](std::size_t n) {
-    for (double t = 0; t < 20; t += 0.1) {
-      const json w = json::parse(pool.client({"workers", "--json"}).out);
-      if (w.size() >= n) return w;
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-    }
-    return json::array();
-  };
-  json w = listed(1);
-  ASSERT_EQ(w.size(), 1u) << pool.logs();
+  json w = json::array();
+  ASSERT_TRUE(eventually([&] { return (w = json::parse(pool.client({"workers", "--json"}).out)).size() == 1; }, 20))
+      << pool.logs();
   const std::string best_kernel = w[0]["kernel"].get<std::string>();
   EXPECT_TRUE(best_kernel == "avx2" || best_kernel == "generic") << best_kernel;
   const long long first = pool.submit(spec(3));

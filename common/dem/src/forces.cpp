@@ -447,18 +447,33 @@ struct PairKernel {
 // The phases of a pass, each its own function so that each keeps the compiler's whole
 // inlining budget (one big outlined region stopped inlining Eigen's small functions).
 namespace {
-// First kick and drift (velocity Verlet) of particles [b, e): the largest squared
-// displacement since the last neighbour build.
+// Particle i's state after the first kick and drift (velocity Verlet): v + dt/2 f/m,
+// w + dt/2 t/I, x + dt v. The one expression of it: kick_drift applies it, and the
+// receivers' ghosts are computed with it ahead of the kick (force_pass), the same bits.
+struct KickedState {
+  Vec3 x, v, w;
+};
+template <bool Rot>
+[[gnu::always_inline]] inline KickedState kicked_state(const Particles& p, std::size_t i, double half, double dt) {
+  KickedState k;
+  k.v = p.v[i] + half * p.inv_m[i] * p.f[i];
+  if constexpr (Rot) k.w = p.w[i] + half * p.inv_I[i] * p.t[i];
+  k.x = p.x[i] + dt * k.v;
+  return k;
+}
+// First kick and drift of particles [b, e): the largest squared displacement since the last
+// neighbour build.
 template <bool Rot>
 [[gnu::flatten, gnu::noinline]] double kick_drift(Particles& p, const std::vector<Vec3>& x_at_build, std::size_t b,
                                                   std::size_t e, double dt) {
   const double half = 0.5 * dt;
   double max_d2 = 0.0;
   for (std::size_t i = b; i < e; ++i) {
-    p.v[i] += half * p.inv_m[i] * p.f[i];
-    if constexpr (Rot) p.w[i] += half * p.inv_I[i] * p.t[i];
-    p.x[i] += dt * p.v[i];
-    max_d2 = std::max(max_d2, (p.x[i] - x_at_build[i]).squaredNorm());
+    const KickedState k = kicked_state<Rot>(p, i, half, dt);
+    p.v[i] = k.v;
+    if constexpr (Rot) p.w[i] = k.w;
+    p.x[i] = k.x;
+    max_d2 = std::max(max_d2, (k.x - x_at_build[i]).squaredNorm());
   }
   return max_d2;
 }
@@ -1112,19 +1127,17 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     stream_fence();  // (every call is followed by a barrier)
   };
   // The same ghosts before the kick, in a step whose threads do not meet after it
-  // (free_kick): the state each receiver will have after the first kick, computed as
-  // kick_drift computes it (the same operations, so the same bits), so that the earlier
-  // ranges' walks can start as soon as their own kicks end rather than after this whole
-  // kick. kick_drift then does the receivers again, with the rest.
+  // (free_kick): the state each receiver will have after the first kick (kicked_state, as
+  // kick_drift computes it: the same bits), so that the earlier ranges' walks can start as
+  // soon as their own kicks end rather than after this whole kick. kick_drift then does the
+  // receivers again, with the rest.
   const auto write_kicked_ghosts = [&](const int tid) {
     ThreadPartition& tp = partition;
-    const double half = 0.5 * dt;
     for (std::size_t g = tp.receiver_begin[std::size_t(tid)]; g < tp.receiver_begin[std::size_t(tid) + 1]; ++g) {
-      const std::uint32_t q = tp.receivers[g];
-      const Vec3 v = p.v[q] + half * p.inv_m[q] * p.f[q];
-      stream_store(tp.ghost_x[g], Vec3(p.x[q] + dt * v));
-      stream_store(tp.ghost_v[g], v);
-      if constexpr (Rot) stream_store(tp.ghost_w[g], Vec3(p.w[q] + half * p.inv_I[q] * p.t[q]));
+      const KickedState k = kicked_state<Rot>(p, tp.receivers[g], 0.5 * dt, dt);
+      stream_store(tp.ghost_x[g], k.x);
+      stream_store(tp.ghost_v[g], k.v);
+      if constexpr (Rot) stream_store(tp.ghost_w[g], k.w);
     }
     stream_fence();  // (before the kicked flag, a release store)
   };
@@ -1156,7 +1169,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       const bool same = partition.valid && partition.threads == nth;
       const std::size_t b = same ? partition.particle_begin[std::size_t(tid)] : N * std::size_t(tid) / std::size_t(nth);
       const std::size_t e = same ? partition.particle_begin[std::size_t(tid) + 1] : N * std::size_t(tid + 1) / std::size_t(nth);
-      if (free_kick) {
+      if (free_kick && tid > 0) {  // (the first range's ghosts: none; nobody waits for its flag)
         write_kicked_ghosts(tid);
         kicked[std::size_t(tid)].set();
       }
