@@ -112,8 +112,12 @@ TEST(EndToEnd, WorkerRidesOutACoordinatorOutage) {
 TEST(EndToEnd, SigtermFinishesTheCurrentReplicaThenExits) {
   Pool pool;
   Process& w = pool.add_worker("w");
-  pool.submit(spec(2));
-  ASSERT_TRUE(pool.wait_for("SELECT COUNT(*) FROM replicas WHERE state='running'", 1, 60)) << pool.logs();
+  pool.submit(spec(2, 500));  // long enough for the signal to land inside the first replica
+  // 'running' is written when the WORK is sent; a SIGTERM before the worker has read it finds
+  // the worker idle, and that WORK is rightly handed back uncounted. So wait for the worker
+  // to say it started.
+  ASSERT_TRUE(eventually([&] { return read_file(pool.dir.file("w.log")).find("started") != std::string::npos; }, 60))
+      << pool.logs();
   w.signal(SIGTERM);
   const auto code = w.wait(120);
   ASSERT_TRUE(code.has_value()) << pool.logs();
