@@ -4,7 +4,8 @@
 //
 //   powdem-bench --scene agglomerate|aggregate|repulsive --threads N --steps K
 //                [--sample FILE [--file-order]] [--export FILE] [--particles 5000] [--json]
-//                [--thread-policy adaptive|fixed] [--background-load] [--step-times FILE]
+//                [--thread-policy adaptive|fixed] [--background-load [--load-after-warmup]]
+//                [--step-times FILE]
 //                [--isa auto|generic|avx2] [--phase-times]
 //
 // --sample crushes the particles of an "x y z r" file (metres) instead of cutting one from
@@ -15,7 +16,11 @@
 // and friction switched off (Hertz only): the cost of the physics a scene does not enable.
 // --thread-policy fixed runs every step with exactly --threads threads (adaptive, the
 // engine's default, may use fewer when measured faster); --background-load starts a child
-// process that keeps one core busy during the timed steps (the shared-host case);
+// process that keeps one core busy (the shared-host case) from before the warm-up, so the
+// run starts on a shared host, as a worker started beside another job does; with
+// --load-after-warmup the child starts after the warm-up, so the adaptive policy, settled on
+// an idle host, has to notice the busy core during the timed steps (what a load that comes
+// mid-run costs);
 // --step-times writes each timed step's wall time and thread count (how the adaptive policy
 // behaves step by step); --phase-times reports, per thread, the wall time of each phase
 // of the step (System::phase_times: where a two-thread step goes, docs/BENCHMARKS.md).
@@ -24,6 +29,7 @@
 #include <csignal>
 #include <cstdio>
 #include <map>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -49,7 +55,7 @@ int main(int argc, char** argv) {
   std::string scene_name = "agglomerate", sample_file, export_file, step_times_file;
   int threads = 1, particles = 5000, packing_particles = 20000;
   long long steps = 2000;
-  bool as_json = false, background_load = false, file_order = false, phase_times = false;
+  bool as_json = false, background_load = false, load_after_warmup = false, file_order = false, phase_times = false;
   std::string policy = "adaptive", isa = "auto";
   app.add_option("--scene", scene_name, "agglomerate, aggregate or repulsive")
       ->check(CLI::IsMember({"agglomerate", "aggregate", "repulsive"}))->capture_default_str();
@@ -63,7 +69,10 @@ int main(int argc, char** argv) {
   app.add_flag("--json", as_json, "print one JSON object");
   app.add_option("--thread-policy", policy, "adaptive (engine default) or fixed")
       ->check(CLI::IsMember({"adaptive", "fixed"}))->capture_default_str();
-  app.add_flag("--background-load", background_load, "a child process keeps one core busy while timing");
+  app.add_flag("--background-load", background_load, "a child process keeps one core busy, from before the warm-up");
+  app.add_flag("--load-after-warmup", load_after_warmup,
+               "with --background-load: the child starts after the warm-up, before the timed steps")
+      ->needs("--background-load");
   app.add_option("--step-times", step_times_file, "write 'step seconds threads' per timed step");
   app.add_option("--isa", isa, "force kernel: auto (the CPU's best, or POWDEM_ISA), generic or avx2")
       ->check(CLI::IsMember({"auto", "generic", "avx2"}))->capture_default_str();
@@ -136,15 +145,18 @@ int main(int argc, char** argv) {
   std::vector<char> rebuilt;  // per timed step: a neighbour rebuild happened in it
   pid_t busy = -1;
   try {
-    sys.run(50);  // warm-up: first neighbour build, caches
-    if (background_load) {
+    const auto start_load = [&] {
       busy = fork();
+      if (busy < 0) throw std::runtime_error("--background-load: fork failed");
       if (busy == 0) {  // child: one busy core until killed
         volatile unsigned long long x = 0;
         for (;;) x = x + 1;
       }
       usleep(100000);
-    }
+    };
+    if (background_load && !load_after_warmup) start_load();
+    sys.run(50);  // warm-up: first neighbour build, caches (and the thread policy's first probe)
+    if (background_load && load_after_warmup) start_load();
     if (phase_times) sys.set_phase_timing(true);
     CALLGRIND_START_INSTRUMENTATION;
     step_times.reserve(std::size_t(steps));
@@ -206,7 +218,7 @@ int main(int argc, char** argv) {
                       {"pairs", sys.pair_count()}, {"rebuilds", sys.rebuild_count() - rebuilds0},
                       {"bonds", setup.bonds}, {"breaks", sys.break_log().size()}, {"time_step", setup.time_step},
                       {"contacts", contacts}, {"thread_policy", policy}, {"threads_used", used},
-                      {"background_load", background_load}, {"kernel_isa", isa},
+                      {"background_load", background_load ? (load_after_warmup ? "after warm-up" : "from the start") : "none"}, {"kernel_isa", isa},
                       {"order", sample_file.empty() ? "cut_sample" : file_order ? "file" : "spatial"},
                       {"median_step_seconds", median_step},
                       {"particle_steps_per_second_at_median_step", median_step > 0.0 ? double(n) / median_step : 0.0},
