@@ -84,6 +84,21 @@ TEST(ThreadTuner, IdleMachineKeepsBothThreads) {
   EXPECT_LT(r.wall, 1.015 * 20000 * 0.6e-3);
 }
 
+// A probe of one thread on an idle machine: its steps are 1.6x two threads' from the first,
+// so it is dropped after kEarlySteps of them instead of running its whole warm-up (20 ms)
+// and window (another 12 steps and 20 ms): 2000 steps (a short replica, powdem-bench's
+// default) lost 10 % to that on the project's VM (docs/BENCHMARKS.md, issue 12 session 15).
+TEST(ThreadTuner, AProbeOfOneThreadOnAnIdleMachineStopsAfterAFewSteps) {
+  ThreadTuner t;
+  Noise n;
+  const TunerRun r = drive(t, 2, 2000, [&](int th, double, double, long long) { return idle(th, n); });
+  EXPECT_EQ(t.current(), 2);
+  EXPECT_EQ(r.probes, 1);  // (the next after kBasePeriod: beyond these 1.2 s)
+  EXPECT_LE(r.steps.at(1), ThreadTuner::kEarlySteps);
+  // two fixed threads: 2000 steps at 0.6 ms; the probe's 4 steps cost 0.07 %
+  EXPECT_LT(r.wall, 1.002 * 2000 * 0.6e-3);
+}
+
 TEST(ThreadTuner, BusyCoreFallsBackToOneThreadDespiteTheSlowStart) {
   ThreadTuner t;
   Noise n;

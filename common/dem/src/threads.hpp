@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
+#include <limits>
 #include <thread>
 #include <vector>
 #if defined(__SSE2__)
@@ -89,7 +90,14 @@ class DoneFlag {
 //    dropped, a higher count from its first step on, a lower one after its warm-up (on a
 //    busy host two threads can take 40x as long per step as one: a full window would cost
 //    more than it could find); so is one whose mean after kMeasureSteps steps and
-//    kWarmSeconds is kLose times the current's (one thread on an idle machine).
+//    kWarmSeconds is kLose times the current's; and a lower count whose fastest step of
+//    its first kEarlySteps, warm-up included, is already kLose times the current count's
+//    mean (one thread on an idle machine: ~1.9x two threads' step from its first one,
+//    whereas a core taken by another process makes the current count's steps several times
+//    slower than any step of a lower count, even in the warm-up). Without that early drop
+//    each probe of an idle machine ran one thread for its whole warm-up and window, ~40 ms
+//    (on the shared 5000-particle agglomerate, 314 of 2000 steps on one thread, -10 %;
+//    docs/BENCHMARKS.md, issue 12 session 15).
 //  - Schedule: the first probe after kMeasureSteps steps, or as soon as the steps measured
 //    since the start (after its first kWarmSteps) add up to kPreemptSeconds: on a host with
 //    a busy core every step of two threads waits for a scheduler tick or two (8 ms against
@@ -114,6 +122,7 @@ class ThreadTuner {
   static constexpr std::size_t kMeasureSteps = 12;  // a window: at least this many steps ...
   static constexpr double kMeasureSeconds = 0.05;   // ... and this long
   static constexpr int kWarmSteps = 2;
+  static constexpr long long kEarlySteps = 4;
   static constexpr double kWarmSeconds = 0.02;
   static constexpr double kMargin = 0.05;
   static constexpr double kPreempt = 2.0;
@@ -139,6 +148,7 @@ class ThreadTuner {
       if (threads != plan_[pos_]) return;
       ++phase_steps_;
       phase_seconds_ += seconds;
+      phase_min_ = std::min(phase_min_, seconds);
       spent_[pos_] += seconds;
       ++spent_steps_[pos_];
       const bool warm = slow_warm_ ? phase_steps_ > kWarmSteps && phase_seconds_ - seconds >= kWarmSeconds
@@ -146,6 +156,11 @@ class ThreadTuner {
       // Hopeless: already slower than kAbort times the current count, plus the slack (for a
       // lower count, judged after its warm-up only).
       const bool hopeless_warm = !slow_warm_ && phase_seconds_ > kAbort * base_ * double(phase_steps_) + kAbortSlack;
+      // A lower count losing from its first steps on (the early drop, above).
+      if (slow_warm_ && phase_steps_ == kEarlySteps && phase_min_ > kLose * base_) {
+        next_phase(threads);
+        return;
+      }
       if (!warm) {
         if (hopeless_warm) next_phase(threads);
         return;
@@ -235,6 +250,7 @@ class ThreadTuner {
   void begin_phase(int previous_threads) {
     phase_steps_ = measured_steps_ = 0;
     phase_seconds_ = 0.0;
+    phase_min_ = std::numeric_limits<double>::infinity();
     slow_warm_ = plan_[pos_] < previous_threads;
   }
   void next_phase(int threads) {
@@ -278,7 +294,7 @@ class ThreadTuner {
   std::vector<long long> spent_steps_;
   std::size_t pos_ = 0;
   long long phase_steps_ = 0, measured_steps_ = 0;
-  double phase_seconds_ = 0.0;
+  double phase_seconds_ = 0.0, phase_min_ = 0.0;
 };
 
 }  // namespace powdem::dem
