@@ -143,6 +143,28 @@ TEST(ThreadTuner, LoadArrivingMidRunIsDetectedWithinAFewDozenSteps) {
   EXPECT_LT(r.switched_to_at - t_load, 0.1);
 }
 
+// powdem-bench --background-load --load-after-warmup on the project's VM: two threads 0.17
+// ms a step at idle (one 0.32 ms), then a busy core makes every two-thread step ~8 ms (one
+// thread: 0.5-2.4 ms steps for its first 15 ms, then 0.32 ms). Before one thread takes
+// over, the load costs a handful of those 8 ms steps, wherever in the run it comes
+// (docs/BENCHMARKS.md, issue 12 session 15: 8-10 here, as with the tuner before the early
+// drop; 4-36 measured on the VM).
+TEST(ThreadTuner, ALoadArrivingMidRunCostsAFewSlowSteps) {
+  for (const double warm : {0.5e-3, 2.4e-3})
+    for (const double t_load : {1.0, 1.37, 2.9}) {
+      ThreadTuner t;
+      Noise n;
+      long long slow = 0;
+      drive(t, 2, 20000, [&](int th, double s, double now, long long) {
+        if (now < t_load) return (th >= 2 ? 0.17e-3 : 0.32e-3) * n();
+        if (th >= 2) { ++slow; return 8e-3 * n(); }
+        return (s < 15e-3 ? warm : 0.32e-3) * n();
+      });
+      EXPECT_EQ(t.current(), 1) << t_load;
+      EXPECT_LE(slow, 10) << "load at " << t_load << " s, one-thread warm-up " << warm << " s";
+    }
+}
+
 TEST(ThreadTuner, LoadLeavingIsNoticedAndBothThreadsComeBack) {
   ThreadTuner t;
   Noise n;

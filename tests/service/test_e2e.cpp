@@ -116,7 +116,7 @@ TEST(EndToEnd, SigtermFinishesTheCurrentReplicaThenExits) {
   // 'running' is written when the WORK is sent; a SIGTERM before the worker has read it finds
   // the worker idle, and that WORK is rightly handed back uncounted. So wait for the worker
   // to say it started.
-  ASSERT_TRUE(eventually([&] { return read_file(pool.dir.file("w.log")).find("started") != std::string::npos; }, 60))
+  ASSERT_TRUE(eventually([&] { return read_file(pool.dir.file("w.log")).find(") started") != std::string::npos; }, 60))
       << pool.logs();
   w.signal(SIGTERM);
   const auto code = w.wait(120);

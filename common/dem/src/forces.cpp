@@ -1115,31 +1115,29 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   // of one thread still ends in libgomp's team barrier, a futex call per step (~2 % of a
   // 500-particle replica's step).
   // A range's ghosts (ThreadPartition): its receivers' positions, velocities and spins,
-  // copied by their owner once they are those the walk reads.
-  const auto write_ghosts = [&](const int tid) {
+  // streamed by their owner, state(q) giving receiver q's (then a fence: a barrier or the
+  // kicked flag, both release stores, follow every call).
+  const auto stream_ghosts = [&](const int tid, const auto& state) {
     ThreadPartition& tp = partition;
     for (std::size_t g = tp.receiver_begin[std::size_t(tid)]; g < tp.receiver_begin[std::size_t(tid) + 1]; ++g) {
-      const std::uint32_t q = tp.receivers[g];
-      stream_store(tp.ghost_x[g], p.x[q]);
-      stream_store(tp.ghost_v[g], p.v[q]);
-      if constexpr (Rot) stream_store(tp.ghost_w[g], p.w[q]);
-    }
-    stream_fence();  // (every call is followed by a barrier)
-  };
-  // The same ghosts before the kick, in a step whose threads do not meet after it
-  // (free_kick): the state each receiver will have after the first kick (kicked_state, as
-  // kick_drift computes it: the same bits), so that the earlier ranges' walks can start as
-  // soon as their own kicks end rather than after this whole kick. kick_drift then does the
-  // receivers again, with the rest.
-  const auto write_kicked_ghosts = [&](const int tid) {
-    ThreadPartition& tp = partition;
-    for (std::size_t g = tp.receiver_begin[std::size_t(tid)]; g < tp.receiver_begin[std::size_t(tid) + 1]; ++g) {
-      const KickedState k = kicked_state<Rot>(p, tp.receivers[g], 0.5 * dt, dt);
+      const KickedState k = state(tp.receivers[g]);
       stream_store(tp.ghost_x[g], k.x);
       stream_store(tp.ghost_v[g], k.v);
       if constexpr (Rot) stream_store(tp.ghost_w[g], k.w);
     }
-    stream_fence();  // (before the kicked flag, a release store)
+    stream_fence();
+  };
+  // Once they are those the walk reads: after the kick (or a rebuild).
+  const auto write_ghosts = [&](const int tid) {
+    stream_ghosts(tid, [&](const std::uint32_t q) { return KickedState{p.x[q], p.v[q], Rot ? p.w[q] : Vec3()}; });
+  };
+  // Before the kick, in a step whose threads do not meet after it (free_kick): the state
+  // each receiver will have after the first kick (kicked_state, as kick_drift computes it:
+  // the same bits), so that the earlier ranges' walks can start as soon as their own kicks
+  // end rather than after this whole kick. kick_drift then does the receivers again, with
+  // the rest.
+  const auto write_kicked_ghosts = [&](const int tid) {
+    stream_ghosts(tid, [&](const std::uint32_t q) { return kicked_state<Rot>(p, q, 0.5 * dt, dt); });
   };
   const bool timing = time_phases;
   std::vector<PhaseSlot> phase(timing ? std::size_t(nth) : 0);
