@@ -6,7 +6,7 @@
 //                [--sample FILE [--file-order]] [--export FILE] [--particles 5000] [--json]
 //                [--thread-policy adaptive|fixed] [--background-load [--load-after-warmup]]
 //                [--step-times FILE]
-//                [--isa auto|generic|avx2] [--phase-times]
+//                [--isa auto|generic|avx2] [--phase-times] [--lockstep-control]
 //
 // --sample crushes the particles of an "x y z r" file (metres) instead of cutting one from
 // the cached packing, so the very same particles can be run in another code; they are put in
@@ -24,9 +24,17 @@
 // --step-times writes each timed step's wall time and thread count (how the adaptive policy
 // behaves step by step); --phase-times reports, per thread, the wall time of each phase
 // of the step (System::phase_times: where a two-thread step goes, docs/BENCHMARKS.md).
+// --lockstep-control measures the ceiling of any step-synchronised split of this work on
+// this host: --threads independent copies of the scene (no data shared), stepped either all
+// by one thread in turn ("serial") or one copy per thread with a barrier after every step
+// ("lockstep"), alternated in blocks of 100 steps in the same process so that both see the
+// same host. Lockstep / serial is what two threads can give at best when they meet once
+// per step: the engine's own two-thread run on a sample of twice the copy's size has the
+// same work per thread and step (run it with --particles halved).
 #include <algorithm>
 #include <chrono>
 #include <csignal>
+#include <exception>
 #include <cstdio>
 #include <map>
 #include <stdexcept>
@@ -49,6 +57,88 @@
 #endif
 
 using namespace powdem;
+
+namespace {
+// --lockstep-control (see the header): `copies` independent crushing runs of `sample`.
+int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, int copies, long long steps,
+                     bool as_json) {
+  std::vector<dem::System> sys;
+  scene::CrushSetup setup;
+  for (int c = 0; c < copies; ++c) {
+    sys.push_back(scene::make_crush_system(spec, sample, setup));
+    sys.back().set_thread_policy({false});
+  }
+  const double v = 0.5 * spec.crush.numerics.loading_rate / setup.contact_time * setup.sample_height;
+  for (auto& s : sys) {
+    s.set_platen_velocity(0, dem::Vec3(0, 0, v));
+    s.set_platen_velocity(1, dem::Vec3(0, 0, -v));
+  }
+  constexpr long long kBlock = 100;
+  double serial = 0.0, parallel = 0.0;
+  long long serial_steps = 0, parallel_steps = 0;
+  std::vector<double> serial_step, parallel_step;  // per step: all copies' one step each
+  const auto now = [] { return std::chrono::steady_clock::now(); };
+  const auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+  try {
+    omp_set_num_threads(1);  // (each copy's own passes: one thread)
+    for (auto& s : sys) s.run(50);  // warm-up
+    for (long long done = 0; done < 2 * steps; done += kBlock) {
+      const long long n = std::min(kBlock, 2 * steps - done);
+      if ((done / kBlock) % 2 == 0) {
+        for (long long k = 0; k < n; ++k) {
+          const auto t0 = now();
+          for (auto& s : sys) s.step();
+          serial_step.push_back(secs(t0, now()));
+        }
+        serial_steps += n;
+      } else {
+        std::exception_ptr error;
+#pragma omp parallel num_threads(copies)
+        {
+          const int t = omp_get_thread_num();
+          auto t0 = now();
+          for (long long k = 0; k < n; ++k) {
+            try { if (!error) sys[std::size_t(t)].step(); } catch (...) {
+#pragma omp critical
+              error = std::current_exception();
+            }
+#pragma omp barrier
+            if (t == 0) {
+              const auto t1 = now();
+              parallel_step.push_back(secs(t0, t1));
+              t0 = t1;
+            }
+          }
+        }
+        if (error) std::rethrow_exception(error);
+        parallel_steps += n;
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "powdem-bench: run failed: %s\n", e.what());
+    return 1;
+  }
+  for (const double t : serial_step) serial += t;
+  for (const double t : parallel_step) parallel += t;
+  const auto median = [](std::vector<double> x) {
+    std::sort(x.begin(), x.end());
+    return x.empty() ? 0.0 : x[x.size() / 2];
+  };
+  const double n = double(sample.x.size()) * copies;
+  const double rs = n * double(serial_steps) / serial, rp = n * double(parallel_steps) / parallel;
+  const double ms = median(serial_step), mp = median(parallel_step);
+  nlohmann::json j = {{"control", "lockstep"}, {"copies", copies}, {"particles_per_copy", sample.x.size()},
+                      {"steps_each", serial_steps}, {"serial_particle_steps_per_second", rs},
+                      {"lockstep_particle_steps_per_second", rp}, {"ratio", rp / rs},
+                      {"serial_median_step_seconds", ms}, {"lockstep_median_step_seconds", mp},
+                      {"ratio_at_median_step", mp > 0.0 ? ms / mp : 0.0}};
+  if (as_json) std::printf("%s\n", j.dump().c_str());
+  else std::printf("lockstep control: %d copies x %zu particles, %lld steps each mode in blocks of %lld: serial %.3g, "
+                   "lockstep %.3g particle-steps/s, ratio %.3f (at the median step %.3f)\n",
+                   copies, sample.x.size(), serial_steps, kBlock, rs, rp, rp / rs, mp > 0.0 ? ms / mp : 0.0);
+  return 0;
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"powdem-bench: engine speed on the standard crushing scenes"};
@@ -77,6 +167,9 @@ int main(int argc, char** argv) {
   app.add_option("--isa", isa, "force kernel: auto (the CPU's best, or POWDEM_ISA), generic or avx2")
       ->check(CLI::IsMember({"auto", "generic", "avx2"}))->capture_default_str();
   app.add_flag("--phase-times", phase_times, "report each phase's wall time per thread (us per step)");
+  bool lockstep = false;
+  app.add_flag("--lockstep-control", lockstep,
+               "--threads independent copies, stepped by one thread in turn or one per thread in lockstep");
   CLI11_PARSE(app, argc, argv);
   try {
     if (isa != "auto") dem::set_kernel_isa(dem::kernel_isa_named(isa, "--isa " + isa));
@@ -133,6 +226,7 @@ int main(int argc, char** argv) {
   if (!export_file.empty()) io::write_xyzr(export_file, prep.sample.x, prep.sample.r, "powdem-bench sample (m): x y z r");
 
   scene::CrushSetup setup;
+  if (lockstep) return lockstep_control(spec, prep.sample, threads, steps, as_json);
   dem::System sys = scene::make_crush_system(spec, prep.sample, setup);
   // Squeeze at the default crushing speed (crush.numerics.loading_rate), as in a crushing run.
   const double v = 0.5 * spec.crush.numerics.loading_rate / setup.contact_time * setup.sample_height;
