@@ -24,3 +24,5 @@ target_link_libraries(powdem-compact-probe PRIVATE powdem_runner CLI11::CLI11 po
 
 add_executable(powdem-core-latency core_latency.cpp)
 target_link_libraries(powdem-core-latency PRIVATE CLI11::CLI11 Threads::Threads powdem_options powdem_warnings)
+# (the engine's wait policy, common/dem/src/threads.hpp: --waits)
+target_include_directories(powdem-core-latency PRIVATE ${PROJECT_SOURCE_DIR}/common/dem/src)

@@ -3,7 +3,12 @@
 // atomic counter back and forth; the round trip is the wall time per exchange. On the
 // project's VM it is ~400 ns, which is why every line a two-thread step moves across the
 // cut costs so much.
-//   powdem-core-latency [--cpus 0,1] [--rounds 1000000]
+// --waits also times the engine's wait policy (common/dem/src/threads.hpp,
+// wait_while_equal): how long its spin lasts before it sleeps in the kernel, and how long a
+// waiter that went to sleep takes to run again after the flag is set (a waker on the other
+// CPU, the flag set 1 ms after the wait began: past the spin).
+//   powdem-core-latency [--cpus 0,1] [--rounds 1000000] [--waits]
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -11,7 +16,9 @@
 #include <thread>
 #include <pthread.h>
 #include <sched.h>
+#include <vector>
 #include <CLI/CLI.hpp>
+#include "threads.hpp"  // (the engine's wait policy, not a copy of it)
 
 namespace {
 alignas(64) std::atomic<long> ball{0};
@@ -22,6 +29,44 @@ bool pin(int cpu) {
   CPU_SET(cpu, &set);
   return pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
 }
+
+double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+
+// The engine's spin (a flag that never changes during it: kSpins pauses) and the wake-up of
+// a sleeping waiter, median and 90th percentile of `rounds` each.
+bool time_waits(const std::vector<int>& cpus, int rounds) {
+  std::vector<double> spin, wake;
+  bool pinned = pin(cpus[0]);
+  for (int r = 0; r < rounds; ++r) {
+    const double t0 = now();
+    powdem::dem::spin_pauses(powdem::dem::kSpins);
+    spin.push_back(now() - t0);
+  }
+  for (int r = 0; r < rounds; ++r) {
+    std::atomic<int> flag{0};
+    std::atomic<double> set_at{0.0};
+    const double begin = now();
+    std::thread waker([&] {
+      if (!pin(cpus[1])) pinned = false;
+      while (now() - begin < 1e-3) {}
+      set_at.store(now());
+      flag.store(1, std::memory_order_release);
+      flag.notify_all();
+    });
+    powdem::dem::wait_while_equal(flag, 0);
+    const double resumed = now();
+    waker.join();
+    wake.push_back(resumed - set_at.load());
+  }
+  const auto q = [](std::vector<double> v, double f) {
+    std::sort(v.begin(), v.end());
+    return v[std::size_t(f * double(v.size() - 1))] * 1e6;
+  };
+  std::printf("engine wait policy: spin of %d pauses %.1f us (90 %%: %.1f); a sleeping waiter runs %.1f us after the "
+              "flag is set (90 %%: %.1f) (%d rounds each)\n",
+              powdem::dem::kSpins, q(spin, 0.5), q(spin, 0.9), q(wake, 0.5), q(wake, 0.9), rounds);
+  return pinned;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -30,6 +75,8 @@ int main(int argc, char** argv) {
   long rounds = 1000000;
   app.add_option("--cpus", cpus, "the two CPUs")->expected(2)->delimiter(',')->capture_default_str();
   app.add_option("--rounds", rounds, "exchanges")->check(CLI::PositiveNumber)->capture_default_str();
+  bool waits = false;
+  app.add_flag("--waits", waits, "also time the engine's spin and the wake-up of a sleeping waiter");
   CLI11_PARSE(app, argc, argv);
   bool pinned = true;
   std::thread partner([&] {
@@ -52,5 +99,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("CPUs %d and %d: round trip %.1f ns (%ld exchanges)\n", cpus[0], cpus[1], s / double(rounds) * 1e9, rounds);
+  if (waits && !time_waits(cpus, 200)) {
+    std::fprintf(stderr, "powdem-core-latency: cannot pin to CPUs %d and %d\n", cpus[0], cpus[1]);
+    return 1;
+  }
   return 0;
 }

@@ -4,7 +4,7 @@
 //
 // SpinBarrier: the wait policy is set here, by the program, not by OMP_WAIT_POLICY or
 // GOMP_SPINCOUNT (libgomp reads those once, before main): a thread that arrives early
-// spins for a few microseconds (the usual wait on an idle machine), then sleeps in the
+// spins for ~0.1 ms (kSpins; the usual wait on an idle machine is a few us), then sleeps in the
 // kernel (futex, through std::atomic::wait) so that a thread of ours that was descheduled
 // can run on the core it frees.
 //
@@ -24,15 +24,25 @@
 
 namespace powdem::dem {
 
-// The wait policy of both: spin for a few microseconds, then sleep in the kernel until `a`
-// no longer holds `value`.
+// The wait policy of both: spin kSpins pause instructions, then sleep in the kernel until
+// `a` no longer holds `value`. On this project's VM (AMD EPYC) a pause takes ~32 ns, so the
+// spin lasts ~130 us, and a waiter that went to sleep runs again ~25-40 us after the flag is
+// set (`powdem-core-latency --waits`, docs/BENCHMARKS.md issue 12 session 16): the waits
+// of an ordinary step (a few us) never sleep; those of a neighbour rebuild's serial parts
+// (0.1-1.6 ms) do.
+inline constexpr int kSpins = 4000;
+inline void spin_pause() {
+#if defined(__SSE2__)
+  _mm_pause();
+#endif
+}
+inline void spin_pauses(int n) {  // (the spin of wait_while_equal on a flag that does not change: its length)
+  for (int s = 0; s < n; ++s) spin_pause();
+}
 inline void wait_while_equal(const std::atomic<int>& a, int value) {
-  constexpr int kSpins = 4000;  // ~10-50 us of pause instructions
   for (int s = 0; s < kSpins; ++s) {
     if (a.load(std::memory_order_acquire) != value) return;
-#if defined(__SSE2__)
-    _mm_pause();
-#endif
+    spin_pause();
   }
   while (a.load(std::memory_order_acquire) == value) a.wait(value, std::memory_order_acquire);
 }
