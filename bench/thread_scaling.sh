@@ -16,8 +16,7 @@
 # A control row per scene, "2 x 1 independent": two one-thread runs started together as two
 # processes that share nothing, their rates summed. That is what the machine gives two
 # cores with no synchronisation at all: the ceiling of any two-thread speed-up here (on a
-# VM whose second core is shared with the host it is below 2x one thread). And a row per
-# scene, "lockstep control" (below): the same with one barrier per step.
+# VM whose second core is shared with the host it is below 2x one thread).
 #   bench/thread_scaling.sh [BUILD_DIR] [STEPS] [REPEATS]
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
@@ -78,25 +77,8 @@ for scene in agglomerate aggregate; do
     "$(echo "$v" | median)" "$(echo "$v" | sort -g | head -1)" "$(echo "$v" | sort -g | tail -1)"
 done
 rm -rf "$tmp"
-# A second control, "lockstep": two independent copies of the scene on half the particles
-# (the own sample cut at 2500, no data shared), stepped by one thread in turn or one copy
-# per thread with a barrier after every step, alternated in blocks of 100 steps in one
-# process (powdem-bench --lockstep-control). Per thread and step it is the work of the
-# engine's two-thread run on the own 5000-particle sample, and it meets as often: what a
-# split that synchronises once per step can give at best on this host. Its ratio column is
-# lockstep / serial.
-for scene in agglomerate aggregate; do
-  v="" r="" rm=""
-  for _ in $(seq "$repeats"); do
-    out=$("$bench" --scene "$scene" --threads 2 --particles 2500 --steps "$steps" --lockstep-control --json)
-    v+="$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["lockstep_particle_steps_per_second"])') "
-    r+="$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["ratio"])') "
-    rm+="$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["ratio_at_median_step"])') "
-  done
-  v=$(printf '%s\n' $v)
-  printf '| own, 2 copies x 2500 | %s | no | 2 x 1 | lockstep control (one barrier per step) | %.3g | %.3g | %.3g | - | - | - | %.3f | %.3f |\n' "$scene" \
-    "$(echo "$v" | median)" "$(echo "$v" | sort -g | head -1)" "$(echo "$v" | sort -g | tail -1)" \
-    "$(printf '%s\n' $r | median)" "$(printf '%s\n' $rm | median)"
-done
+# (The lockstep control, one barrier per step, is taken round by round beside the engine's
+# runs: bench/lockstep_rounds.sh. Rows of this table run minutes apart, and the host's
+# parallel capacity changes within minutes.)
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"
 "$here/host_check.sh" "$build"
