@@ -37,7 +37,7 @@ std::string slurp(const fs::path& p) {
 }
 
 json without_timings(json r) {
-  for (const char* k : {"wall_seconds", "particle_steps_per_second"}) r.erase(k);
+  for (const char* k : {"wall_seconds", "particle_steps_per_second", "engine"}) r.erase(k);
   for (const char* k : {"prep_seconds", "pack_seconds", "compact_seconds"}) r["numerics_used"].erase(k);
   r["compact"]["pack_stage"].erase("seconds");
   return r;

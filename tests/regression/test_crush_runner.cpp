@@ -3,6 +3,7 @@
 
 #include <cstdlib>
 #include <omp.h>
+#include "powdem/dem/system.hpp"
 #include "powdem/io/replica.hpp"
 #include "powdem/io/spec.hpp"
 #include "regression_fixture.hpp"
@@ -57,14 +58,26 @@ TEST(CrushDeterminism, OneAndTwoThreadsGiveIdenticalResults) {
   for (std::size_t i = 0; i < a.curve.size(); ++i) ASSERT_EQ(a.curve[i].stress, b.curve[i].stress) << i;
 }
 
-TEST(CrushRunner, SameSpecSameResultJson) {
+// The same spec gives the same result on one thread with the CPU's kernel and on two with
+// the baseline one, and each result names the kernel and thread count that produced its
+// speed figures (result.engine).
+TEST(CrushRunner, SameSpecSameResultOnAnyKernelAndThreadCountAndTheResultSaysWhich) {
   const json spec = replica_json();
+  const dem::KernelIsa isa = dem::kernel_isa();
+  omp_set_num_threads(1);
   const auto a = io::run_replica(spec, {});
+  omp_set_num_threads(2);
+  dem::set_kernel_isa(dem::KernelIsa::Generic);
   const auto b = io::run_replica(spec, {});
+  dem::set_kernel_isa(isa);
+  omp_set_num_threads(1);
   EXPECT_EQ(a.result.at("crush").at("strength").get<double>(), b.result.at("crush").at("strength").get<double>());
   EXPECT_EQ(a.result.at("test"), "crush");
   EXPECT_EQ(a.curve_csv, b.curve_csv);
+  EXPECT_EQ(a.result.at("engine"), json({{"kernel", dem::kernel_isa_name(isa)}, {"threads", 1}}));
+  EXPECT_EQ(b.result.at("engine"), json({{"kernel", "generic"}, {"threads", 2}}));
   EXPECT_EQ(io::check_result(a.result), "") << a.result.dump(2);
+  EXPECT_EQ(io::check_result(b.result), "") << b.result.dump(2);
 }
 
 TEST(CrushRunner, BadSpecNamesTheField) {

@@ -34,7 +34,7 @@ struct Seen {
 };
 
 json without_timings(json r) {
-  for (const char* k : {"wall_seconds", "particle_steps_per_second", "index"}) r.erase(k);
+  for (const char* k : {"wall_seconds", "particle_steps_per_second", "engine", "index"}) r.erase(k);
   if (r.contains("numerics_used"))
     for (const char* k : {"prep_seconds", "pack_seconds", "compact_seconds", "crush_seconds"}) r["numerics_used"].erase(k);
   if (r.contains("compact") && r["compact"].contains("pack_stage")) r["compact"]["pack_stage"].erase("seconds");

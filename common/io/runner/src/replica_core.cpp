@@ -1,6 +1,7 @@
 #include "replica_core.hpp"
 
 #include <cstdio>
+#include <omp.h>
 #include "powdem/dem/system.hpp"
 #include "powdem/io/packing_cache.hpp"
 #include "powdem/io/section_png.hpp"
@@ -88,6 +89,9 @@ json result_core(std::string_view test, const scene::SpecCore& spec, const CoreR
       {"steps", c.steps},
       {"wall_seconds", c.wall_seconds},
       {"particle_steps_per_second", c.particle_steps_per_second},
+      // What produced the speed figures above (speed only: every kernel and thread count
+      // gives bitwise the same results): the force kernel and the threads a step may use.
+      {"engine", {{"kernel", dem::kernel_isa_name(dem::kernel_isa())}, {"threads", omp_get_max_threads()}}},
       {"particles", spec.particles},
       {"quasi_static",
        {{"ok", q.ok}, {"force_imbalance_mean", q.force_imbalance_mean}, {"force_imbalance_max", q.force_imbalance_max},
