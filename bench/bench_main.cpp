@@ -92,16 +92,15 @@ int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, 
         }
         serial_steps += n;
       } else {
-        std::exception_ptr error;
+        // (each thread its own slot: a copy that failed stops stepping, the barriers go on)
+        std::vector<std::exception_ptr> errors(std::size_t(copies));
 #pragma omp parallel num_threads(copies)
         {
           const int t = omp_get_thread_num();
           auto t0 = now();
           for (long long k = 0; k < n; ++k) {
-            try { if (!error) sys[std::size_t(t)].step(); } catch (...) {
-#pragma omp critical
-              error = std::current_exception();
-            }
+            std::exception_ptr& error = errors[std::size_t(t)];
+            try { if (!error) sys[std::size_t(t)].step(); } catch (...) { error = std::current_exception(); }
 #pragma omp barrier
             if (t == 0) {
               const auto t1 = now();
@@ -110,7 +109,8 @@ int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, 
             }
           }
         }
-        if (error) std::rethrow_exception(error);
+        for (const auto& error : errors)
+          if (error) std::rethrow_exception(error);
         parallel_steps += n;
       }
     }
