@@ -93,7 +93,7 @@ int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, 
         serial_steps += n;
       } else {
         // (each thread its own slot: a copy that failed stops stepping, the barriers go on)
-        std::vector<std::exception_ptr> errors(std::size_t(copies));
+        std::vector<std::exception_ptr> errors(static_cast<std::size_t>(copies));
 #pragma omp parallel num_threads(copies)
         {
           const int t = omp_get_thread_num();
