@@ -23,6 +23,6 @@ add_executable(powdem-compact-probe compact_probe.cpp)
 target_link_libraries(powdem-compact-probe PRIVATE powdem_runner CLI11::CLI11 powdem_options powdem_warnings)
 
 add_executable(powdem-core-latency core_latency.cpp)
-target_link_libraries(powdem-core-latency PRIVATE CLI11::CLI11 Threads::Threads powdem_options powdem_warnings)
+target_link_libraries(powdem-core-latency PRIVATE CLI11::CLI11 Threads::Threads OpenMP::OpenMP_CXX powdem_options powdem_warnings)
 # (the engine's wait policy, common/dem/src/threads.hpp: --waits)
 target_include_directories(powdem-core-latency PRIVATE ${PROJECT_SOURCE_DIR}/common/dem/src)

@@ -59,6 +59,14 @@
 using namespace powdem;
 
 namespace {
+// The platens squeezing the sample at the default crushing speed (crush.numerics.loading_rate),
+// as in a crushing run.
+void squeeze(dem::System& sys, const scene::CrushSpec& spec, const scene::CrushSetup& setup) {
+  const double v = 0.5 * spec.crush.numerics.loading_rate / setup.contact_time * setup.sample_height;
+  sys.set_platen_velocity(0, dem::Vec3(0, 0, v));
+  sys.set_platen_velocity(1, dem::Vec3(0, 0, -v));
+}
+
 // --lockstep-control (see the header): `copies` independent crushing runs of `sample`.
 int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, int copies, long long steps,
                      bool as_json) {
@@ -67,11 +75,7 @@ int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, 
   for (int c = 0; c < copies; ++c) {
     sys.push_back(scene::make_crush_system(spec, sample, setup));
     sys.back().set_thread_policy({false});
-  }
-  const double v = 0.5 * spec.crush.numerics.loading_rate / setup.contact_time * setup.sample_height;
-  for (auto& s : sys) {
-    s.set_platen_velocity(0, dem::Vec3(0, 0, v));
-    s.set_platen_velocity(1, dem::Vec3(0, 0, -v));
+    squeeze(sys.back(), spec, setup);
   }
   constexpr long long kBlock = 100;
   double serial = 0.0, parallel = 0.0;
@@ -228,10 +232,7 @@ int main(int argc, char** argv) {
   scene::CrushSetup setup;
   if (lockstep) return lockstep_control(spec, prep.sample, threads, steps, as_json);
   dem::System sys = scene::make_crush_system(spec, prep.sample, setup);
-  // Squeeze at the default crushing speed (crush.numerics.loading_rate), as in a crushing run.
-  const double v = 0.5 * spec.crush.numerics.loading_rate / setup.contact_time * setup.sample_height;
-  sys.set_platen_velocity(0, dem::Vec3(0, 0, v));
-  sys.set_platen_velocity(1, dem::Vec3(0, 0, -v));
+  squeeze(sys, spec, setup);
   const long long rebuilds0 = sys.rebuild_count();
   double wall = 0.0;
   std::map<int, long long> threads_used;  // steps per thread count

@@ -6,7 +6,9 @@
 // --waits also times the engine's wait policy (common/dem/src/threads.hpp,
 // wait_while_equal): how long its spin lasts before it sleeps in the kernel, and how long a
 // waiter that went to sleep takes to run again after the flag is set (a waker on the other
-// CPU, the flag set 1 ms after the wait began: past the spin).
+// CPU, the flag set 1 ms after the wait began: past the spin), and a bare OpenMP parallel
+// region of two threads: from its start to both threads' first instruction (fork) and from
+// the last one's end to the master's return (join), around ~10 us of work per thread.
 //   powdem-core-latency [--cpus 0,1] [--rounds 1000000] [--waits]
 #include <algorithm>
 #include <atomic>
@@ -14,6 +16,7 @@
 #include <cstdio>
 #include <string>
 #include <thread>
+#include <omp.h>
 #include <pthread.h>
 #include <sched.h>
 #include <vector>
@@ -34,7 +37,7 @@ double now() { return std::chrono::duration<double>(std::chrono::steady_clock::n
 
 // The engine's spin (a flag that never changes during it: kSpins pauses) and the wake-up of
 // a sleeping waiter, median and 90th percentile of `rounds` each.
-bool time_waits(const std::vector<int>& cpus, int rounds) {
+bool time_waits(const std::vector<int>& cpus, int rounds, const cpu_set_t& unpinned) {
   std::vector<double> spin, wake;
   bool pinned = pin(cpus[0]);
   for (int r = 0; r < rounds; ++r) {
@@ -65,6 +68,29 @@ bool time_waits(const std::vector<int>& cpus, int rounds) {
   std::printf("engine wait policy: spin of %d pauses %.1f us (90 %%: %.1f); a sleeping waiter runs %.1f us after the "
               "flag is set (90 %%: %.1f) (%d rounds each)\n",
               powdem::dem::kSpins, q(spin, 0.5), q(spin, 0.9), q(wake, 0.5), q(wake, 0.9), rounds);
+  // The OpenMP region, unpinned as the engine runs it (its threads, created by the first
+  // region, take the master's affinity then: pinned, both would share one CPU).
+  pthread_setaffinity_np(pthread_self(), sizeof unpinned, &unpinned);
+  std::vector<double> fork, join;
+  volatile double sink = 0.0;
+  for (int r = 0; r < 100 * rounds; ++r) {
+    double start[2] = {0.0, 0.0}, end[2] = {0.0, 0.0};
+    const double t0 = now();
+#pragma omp parallel num_threads(2)
+    {
+      const int t = omp_get_thread_num();
+      start[t] = now();
+      double s = 0.0;
+      for (int k = 0; k < 10000; ++k) s += double(k) * 1e-9;
+      sink = sink + s;
+      end[t] = now();
+    }
+    const double t1 = now();
+    fork.push_back(std::max(start[0], start[1]) - t0);
+    join.push_back(t1 - std::max(end[0], end[1]));
+  }
+  std::printf("OpenMP region of 2 threads: fork %.2f us (90 %%: %.2f), join %.2f us (90 %%: %.2f) (%d regions)\n",
+              q(fork, 0.5), q(fork, 0.9), q(join, 0.5), q(join, 0.9), 100 * rounds);
   return pinned;
 }
 }  // namespace
@@ -78,6 +104,9 @@ int main(int argc, char** argv) {
   bool waits = false;
   app.add_flag("--waits", waits, "also time the engine's spin and the wake-up of a sleeping waiter");
   CLI11_PARSE(app, argc, argv);
+  cpu_set_t unpinned;  // (the process's CPUs, before any pinning)
+  CPU_ZERO(&unpinned);
+  pthread_getaffinity_np(pthread_self(), sizeof unpinned, &unpinned);
   bool pinned = true;
   std::thread partner([&] {
     if (!pin(cpus[1])) pinned = false;
@@ -99,7 +128,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("CPUs %d and %d: round trip %.1f ns (%ld exchanges)\n", cpus[0], cpus[1], s / double(rounds) * 1e9, rounds);
-  if (waits && !time_waits(cpus, 200)) {
+  if (waits && !time_waits(cpus, 200, unpinned)) {
     std::fprintf(stderr, "powdem-core-latency: cannot pin to CPUs %d and %d\n", cpus[0], cpus[1]);
     return 1;
   }

@@ -31,14 +31,7 @@ json crush_json(const std::string& bond_state, double strain_max) {
               {"sample", {{"packing_particles", regression::kPackingParticles}}}};
 }
 
-// result.json without its timings (wall and CPU seconds, throughput, and the kernel and
-// thread count that produced them).
-json without_timings(json r) {
-  for (const char* k : {"wall_seconds", "particle_steps_per_second", "engine"}) r.erase(k);
-  for (const char* k : {"prep_seconds", "pack_seconds", "compact_seconds"}) r["numerics_used"].erase(k);
-  if (r.contains("compact")) r["compact"]["pack_stage"].erase("seconds");
-  return r;
-}
+using io::without_timings;
 
 struct Taken {
   std::vector<std::uint8_t> bytes;

@@ -19,6 +19,7 @@
 #include <thread>
 #include <unistd.h>
 #include "powdem/io/replica.hpp"
+#include "powdem/io/spec.hpp"
 #include "regression_fixture.hpp"
 
 using namespace powdem;
@@ -36,12 +37,7 @@ std::string slurp(const fs::path& p) {
   return s.str();
 }
 
-json without_timings(json r) {
-  for (const char* k : {"wall_seconds", "particle_steps_per_second", "engine"}) r.erase(k);
-  for (const char* k : {"prep_seconds", "pack_seconds", "compact_seconds"}) r["numerics_used"].erase(k);
-  r["compact"]["pack_stage"].erase("seconds");
-  return r;
-}
+using io::without_timings;
 
 // Runs `powdem args...` with stdout to `out` and stderr to `err_fd`; returns the pid.
 pid_t spawn(const std::vector<std::string>& args, const fs::path& out, int err_fd) {

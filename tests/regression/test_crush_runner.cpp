@@ -64,13 +64,14 @@ TEST(CrushDeterminism, OneAndTwoThreadsGiveIdenticalResults) {
 TEST(CrushRunner, SameSpecSameResultOnAnyKernelAndThreadCountAndTheResultSaysWhich) {
   const json spec = replica_json();
   const dem::KernelIsa isa = dem::kernel_isa();
+  const int threads = omp_get_max_threads();
   omp_set_num_threads(1);
   const auto a = io::run_replica(spec, {});
   omp_set_num_threads(2);
   dem::set_kernel_isa(dem::KernelIsa::Generic);
   const auto b = io::run_replica(spec, {});
   dem::set_kernel_isa(isa);
-  omp_set_num_threads(1);
+  omp_set_num_threads(threads);
   EXPECT_EQ(a.result.at("crush").at("strength").get<double>(), b.result.at("crush").at("strength").get<double>());
   EXPECT_EQ(a.result.at("test"), "crush");
   EXPECT_EQ(a.curve_csv, b.curve_csv);

@@ -47,5 +47,5 @@ gtest_discover_tests(test_service_hardening PROPERTIES LABELS service TIMEOUT 18
 # Checkpoints through the service: a worker killed mid-replica, the next one resumes it from
 # the coordinator's copy to the uninterrupted curve; leases, corrupt checkpoints, the field.
 add_executable(test_service_checkpoint test_checkpoint_service.cpp)
-target_link_libraries(test_service_checkpoint PRIVATE powdem_service_harness GTest::gtest_main powdem_options powdem_warnings)
+target_link_libraries(test_service_checkpoint PRIVATE powdem_service_harness powdem_io GTest::gtest_main powdem_options powdem_warnings)
 gtest_discover_tests(test_service_checkpoint PROPERTIES LABELS service TIMEOUT 180 DISCOVERY_TIMEOUT 30)

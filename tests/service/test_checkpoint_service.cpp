@@ -11,6 +11,7 @@
 #include <thread>
 #include <gtest/gtest.h>
 #include "harness.hpp"
+#include "powdem/io/spec.hpp"
 
 namespace powdem::test {
 namespace {
@@ -33,11 +34,10 @@ struct Seen {
   }
 };
 
+// (io::without_timings, and the index the worker adds: the reference ran without one)
 json without_timings(json r) {
-  for (const char* k : {"wall_seconds", "particle_steps_per_second", "engine", "index"}) r.erase(k);
-  if (r.contains("numerics_used"))
-    for (const char* k : {"prep_seconds", "pack_seconds", "compact_seconds", "crush_seconds"}) r["numerics_used"].erase(k);
-  if (r.contains("compact") && r["compact"].contains("pack_stage")) r["compact"]["pack_stage"].erase("seconds");
+  r = io::without_timings(std::move(r));
+  r.erase("index");
   return r;
 }
 

@@ -25,8 +25,8 @@
 namespace powdem::dem {
 
 // The wait policy of both: spin kSpins pause instructions, then sleep in the kernel until
-// `a` no longer holds `value`. On this project's VM (AMD EPYC) a pause takes ~32 ns, so the
-// spin lasts ~130 us, and a waiter that went to sleep runs again ~25-40 us after the flag is
+// `a` no longer holds `value`. On this project's VM (AMD EPYC) a pause takes ~29 ns, so the
+// spin lasts ~117 us, and a waiter that went to sleep runs again ~30-65 us after the flag is
 // set (`powdem-core-latency --waits`, docs/BENCHMARKS.md issue 12 session 16): the waits
 // of an ordinary step (a few us) never sleep; those of a neighbour rebuild's serial parts
 // (0.1-1.6 ms) do.

@@ -318,4 +318,12 @@ nlohmann::json with_all_defaults(const nlohmann::json& spec) {
 
 std::string check_result(const nlohmann::json& result) { return result_schema().check(result); }
 
+nlohmann::json without_timings(nlohmann::json r) {
+  for (const char* k : {"wall_seconds", "particle_steps_per_second", "engine"}) r.erase(k);
+  if (r.contains("numerics_used"))
+    for (const char* k : {"prep_seconds", "pack_seconds", "compact_seconds"}) r["numerics_used"].erase(k);
+  if (r.contains("compact") && r["compact"].contains("pack_stage")) r["compact"]["pack_stage"].erase("seconds");
+  return r;
+}
+
 }  // namespace powdem::io

@@ -44,4 +44,10 @@ nlohmann::json with_all_defaults(const nlohmann::json& spec);
 // Errors of a replica result against schemas/result.schema.json ("" when valid).
 std::string check_result(const nlohmann::json& result);
 
+// A replica result without what depends on how and how fast it ran rather than on its spec:
+// wall_seconds, particle_steps_per_second, engine, the *_seconds of numerics_used and
+// compact.pack_stage.seconds. A resumed run's result equals an uninterrupted one's up to
+// these (docs/FORMATS.md, "Checkpoints").
+nlohmann::json without_timings(nlohmann::json result);
+
 }  // namespace powdem::io
