@@ -74,7 +74,7 @@ bool time_waits(const std::vector<int>& cpus, int rounds, const cpu_set_t& unpin
   std::vector<double> fork, join;
   volatile double sink = 0.0;
   for (int r = 0; r < 100 * rounds; ++r) {
-    double start[2] = {0.0, 0.0}, end[2] = {0.0, 0.0};
+    double start[2] = {0.0, 0.0}, end[2] = {0.0, 0.0}, sum[2] = {0.0, 0.0};
     const double t0 = now();
 #pragma omp parallel num_threads(2)
     {
@@ -82,10 +82,11 @@ bool time_waits(const std::vector<int>& cpus, int rounds, const cpu_set_t& unpin
       start[t] = now();
       double s = 0.0;
       for (int k = 0; k < 10000; ++k) s += double(k) * 1e-9;
-      sink = sink + s;
+      sum[t] = s;  // (each thread its own slot: the work is not optimised away, no race)
       end[t] = now();
     }
     const double t1 = now();
+    sink = sink + sum[0] + sum[1];
     fork.push_back(std::max(start[0], start[1]) - t0);
     join.push_back(t1 - std::max(end[0], end[1]));
   }

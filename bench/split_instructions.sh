@@ -11,15 +11,22 @@
 #   cmake -S . -B build/relg -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O3 -DNDEBUG -g"
 #   cmake --build build/relg --target powdem-bench
 # With a build without -g the spin stays inside its function (a warning says so).
-#   bench/split_instructions.sh [BUILD_DIR] [SCENE] [STEPS]
+# KEEP_DIR, if given, keeps the callgrind files (t1; t2-01 and t2-02, one per thread) for a
+# look line by line: callgrind_annotate --auto=yes KEEP_DIR/t2-01 common/dem/src/forces.cpp
+#   bench/split_instructions.sh [BUILD_DIR] [SCENE] [STEPS] [KEEP_DIR]
 set -euo pipefail
 build="${1:-build/release}"
 scene="${2:-agglomerate}"
 steps="${3:-200}"
 bench="$build/bench/powdem-bench"
 command -v valgrind > /dev/null || { echo "split_instructions.sh: valgrind is not installed (apt-get install valgrind)" >&2; exit 1; }
-out=$(mktemp -d)
-trap 'rm -rf "$out"' EXIT
+if [ -n "${4:-}" ]; then
+  out="$4"
+  mkdir -p "$out"
+else
+  out=$(mktemp -d)
+  trap 'rm -rf "$out"' EXIT
+fi
 valgrind --tool=callgrind --instr-atstart=no --callgrind-out-file="$out/t1" \
   "$bench" --scene "$scene" --threads 1 --thread-policy fixed --steps "$steps" > /dev/null 2>&1
 valgrind --tool=callgrind --instr-atstart=no --separate-threads=yes --callgrind-out-file="$out/t2" \
@@ -30,11 +37,12 @@ out, scene, steps = sys.argv[1], sys.argv[2], int(sys.argv[3])
 phases = [("walk", "walk_pairs_"), ("particle finish", "ParticleFinish::run"), ("kick", "kick_drift"),
           ("pass (ghosts, copies)", "force_pass")]
 lines_known = False
+# Per phase, the instructions of the file at `path`, the waits apart.
 def count(path):
     global lines_known
     text = subprocess.run(["callgrind_annotate", "--threshold=100", "--auto=no", path],
                           capture_output=True, text=True, check=True).stdout
-    c = collections.Counter()
+    c, waits = collections.Counter(), 0
     for line in text.split("file:function", 1)[1].splitlines():
         m = re.match(r"^\s*([\d,]+)\s+(?:\([^)]*\)\s+)?(\S*?):(.*)$", line)
         if not m:
@@ -43,7 +51,7 @@ def count(path):
         if src != "???":
             lines_known = True
         if "libgomp" in line or src.endswith("threads.hpp"):
-            c["waits (left out)"] += n
+            waits += n
             continue
         head = fn.replace("(anonymous namespace)", "").split("<")[0].split("(")[0]
         for name, key in phases:
@@ -52,9 +60,9 @@ def count(path):
                 break
         else:
             c["other"] += n
-    return c
-one = count(f"{out}/t1")
-per_thread = [count(p) for p in sorted(glob.glob(f"{out}/t2-*"))]
+    return c, waits
+one, _ = count(f"{out}/t1")
+per_thread = [count(p)[0] for p in sorted(glob.glob(f"{out}/t2-*"))]
 two = sum(per_thread, collections.Counter())
 print(f"{scene}: instructions of {steps} timed steps, 1 thread / 2 threads (sum of both; per thread)")
 print("| phase | 1 thread | 2 threads | 2 / 1 | " + " | ".join(f"thread {t}" for t in range(len(per_thread))) + " |")
@@ -63,10 +71,9 @@ for name in [p[0] for p in phases] + ["other"]:
     a, b = one[name], two[name]
     ratio = f"{b / a:.3f}" if a else "-"
     print(f"| {name} | {a / 1e6:.2f}M | {b / 1e6:.2f}M | {ratio} | " + " | ".join(f"{c[name] / 1e6:.2f}M" for c in per_thread) + " |")
-a = sum(v for k, v in one.items() if k != "waits (left out)")
-b = sum(v for k, v in two.items() if k != "waits (left out)")
+a, b = sum(one.values()), sum(two.values())
 print(f"| all but the waits | {a / 1e6:.2f}M | {b / 1e6:.2f}M | {b / a:.3f} | " + " | ".join(
-    f"{sum(v for k, v in c.items() if k != 'waits (left out)') / 1e6:.2f}M" for c in per_thread) + " |")
+    f"{sum(c.values()) / 1e6:.2f}M" for c in per_thread) + " |")
 print(f"two threads: {(b - a) / steps / 1e3:.0f}k instructions a step more than one ({100 * (b / a - 1):.1f} %); "
       f"a split that does only that much more work is at most {2 * a / b:.2f}x one thread")
 if not lines_known:
