@@ -175,9 +175,9 @@ struct Flung {
   Snapshot state;
   long long rebuilds_at_kick = 0;
 };
-Flung fling_with_threads(int threads) {
+Flung fling_with_threads(int threads, bool bonds) {
   omp_set_num_threads(threads);
-  auto s = test::cluster(8, dem::Physics{true, true, false, true}, 50e-9, 11, 1.98, 5.0);
+  auto s = test::cluster(8, dem::Physics{true, true, bonds, true}, 50e-9, 11, 1.98, 5.0);
   s.set_thread_policy({false});
   s.run(300);
   std::size_t far = 0;
@@ -194,19 +194,25 @@ Flung fling_with_threads(int threads) {
 }
 }  // namespace
 
-// With two or more threads a step whose drift bound (docs/MODEL.md, Neighbour search) says
-// it cannot rebuild runs without the threads meeting after the kick. A velocity set between
-// steps must drop that bound: here it makes the very next step rebuild, as on one thread,
-// and the trajectories stay the same bits. (Were the bound kept, the step would skip the
-// check; the engine then stops with a logic_error after that step's kick.)
+// With two or more threads a step runs without the threads meeting after the kick
+// (docs/MODEL.md, Neighbour search). Without bonds each thread walks its pairs before it
+// knows whether the step rebuilds, and all walk again from the step's histories when it
+// does; with bonds only a step that a drift bound says cannot rebuild runs so, and a
+// velocity set between steps must drop that bound. Either way the fling makes the very next
+// step rebuild, as on one thread, and the trajectories stay the same bits. (Were the bound
+// kept, the step would skip the check; the engine then stops with a logic_error after that
+// step's kick. Were the first walk's springs kept, the bits would differ.)
 TEST(Determinism, AVelocitySetBetweenStepsStillRebuildsOnTheSameStep) {
-  const Flung a = fling_with_threads(1);
-  EXPECT_EQ(a.rebuilds_at_kick, 1);
-  for (int threads : {2, 3}) {
-    Flung b;
-    ASSERT_NO_THROW(b = fling_with_threads(threads)) << threads << " threads";
-    EXPECT_EQ(b.rebuilds_at_kick, 1) << threads << " threads";
-    ASSERT_NO_FATAL_FAILURE(expect_same_bits(a.state, b.state, "threads " + std::to_string(threads)));
+  for (const bool bonds : {false, true}) {
+    const Flung a = fling_with_threads(1, bonds);
+    EXPECT_EQ(a.rebuilds_at_kick, 1) << "bonds " << bonds;
+    for (int threads : {2, 3}) {
+      Flung b;
+      ASSERT_NO_THROW(b = fling_with_threads(threads, bonds)) << threads << " threads, bonds " << bonds;
+      EXPECT_EQ(b.rebuilds_at_kick, 1) << threads << " threads, bonds " << bonds;
+      ASSERT_NO_FATAL_FAILURE(expect_same_bits(a.state, b.state,
+                                               "threads " + std::to_string(threads) + " bonds " + std::to_string(bonds)));
+    }
   }
 }
 

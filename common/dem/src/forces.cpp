@@ -575,7 +575,10 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
                                                 const std::uint8_t* is_boundary, ThreadResults& my,
                                                 const PairSlots& out) {
   constexpr std::size_t kChunk = 128;
-  Vec3* __restrict const spring = compute.history.tangential;
+  // The springs: the step's read from `spring`, the advanced ones written to `spring_out`
+  // (PairHistory::tangential_next).
+  const Vec3* __restrict const spring = compute.history.tangential;
+  Vec3* __restrict const spring_out = compute.history.tangential_out;
   // Vec3 arrays as arrays of doubles (Vec3 is three contiguous doubles).
   static_assert(sizeof(Vec3) == 3 * sizeof(double));
   const double* __restrict const Vd = reinterpret_cast<const double*>(compute.V);
@@ -606,7 +609,7 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
       const double d2 = dx.squaredNorm();
       const double rsum = compute.Rad[i] + (boundary ? compute.GR : compute.Rad)[j];
       if (d2 >= rsum * rsum) {
-        if constexpr (Fric) spring[k].setZero();
+        if constexpr (Fric) spring_out[k].setZero();
         compute.touching[k] = 0;
         if constexpr (boundary) clear_slot(out, k);
         return;
@@ -663,7 +666,7 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
     const auto add = [&](int m, bool boundary) __attribute__((always_inline)) {
       const std::size_t k = std::size_t(pair[m]);
       my.worst.offer(ratio[m], k);
-      if constexpr (Fric) spring[k] = Vec3(S[0][m], S[1][m], S[2][m]);
+      if constexpr (Fric) spring_out[k] = Vec3(S[0][m], S[1][m], S[2][m]);
       const Vec3 fi(F[0][m], F[1][m], F[2][m]);
       run.add(std::uint32_t(pi[m]), fi, Rot ? Vec3(Ti[0][m], Ti[1][m], Ti[2][m]) : Vec3::Zero());
       add_pair_to_j<Rot>(out, k, std::uint32_t(pj[m]), boundary, fi,
@@ -1088,16 +1091,27 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   const double rebuild_limit = rebuild_d2();
   // Contacts change as the sample deforms: the cost-balanced partition is redone now and then.
   const bool stale_partition = nth > 1 && step_count - partition.made_at_step >= ThreadPartition::kMaxAge;
-  // A step that can neither rebuild (the bound of the last step's drifts and of the
-  // velocities this kick gives, Impl::drift_bound_d2, is below the limit, with a margin far
-  // above rounding) nor repartition: its threads do not meet after the kick. Each waits
-  // only for the later ranges' kicks, whose ghosts its walk reads (`kicked`); the last
-  // waits for none. The same results as with the barrier: that step would not rebuild.
+  // A step whose threads do not meet after the kick: each waits only for the later
+  // ranges' kicks, whose ghosts its walk reads (`kicked`); the last waits for none. Not in
+  // a step that repartitions (known before it starts).
+  // - Without bonds (`speculate`): each thread walks before it knows whether the step must
+  //   rebuild the list; the walk writes its springs apart (PairHistory::tangential_next), so
+  //   the step's histories stay as they were. After its walk each reads the other ranges'
+  //   drifts (`drifted`: set after each kick, long done by then) and, in the rare step that
+  //   must rebuild, all meet, rebuild from those histories and walk again: the same
+  //   results as with the barrier.
+  // - With bonds (their fields advance in place): only in a step that cannot rebuild, which
+  //   a bound tells: that of the last step's drifts and of the velocities this kick gives,
+  //   Impl::drift_bound_d2, below the limit with a margin far above rounding.
   const bool bounded = drift_bound_valid;
   drift_bound_valid = false;  // (set again at the end of a step that completes)
-  const bool free_kick = stepping && nth > 1 && bounded && partition.valid && partition.threads == nth &&
-                         !stale_partition && drift_bound_d2 < rebuild_limit * (1.0 - 1e-3);
+  const bool may_skip = stepping && nth > 1 && partition.valid && partition.threads == nth && !stale_partition;
+  constexpr bool speculative = !Bond;
+  const bool free_kick = may_skip && (speculative || (bounded && drift_bound_d2 < rebuild_limit * (1.0 - 1e-3)));
+  const bool speculate = speculative && free_kick;
   const std::unique_ptr<DoneFlag[]> kicked(free_kick ? new DoneFlag[std::size_t(nth)] : nullptr);
+  const std::unique_ptr<DoneFlag[]> drifted(speculate ? new DoneFlag[std::size_t(nth)] : nullptr);
+  if constexpr (!Bond && Fric) history.size_springs_out();
   bool rebuilt = false;
   std::exception_ptr error;
 
@@ -1108,7 +1122,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   const KernelIsa isa = kernel_isa();
   const ParticleFinish finish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
                               physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
-                              stepping, guards.check_domain, guards.freeze_escaped, stepping && nth > 1,
+                              stepping, guards.check_domain, guards.freeze_escaped, Bond && stepping && nth > 1,
                               guards.escape_speed_limit * guards.escape_speed_limit * material.E * 4.0 / 3.0 * dem::pi};
 
   // One thread's share of the pass. On one thread it is called directly: an OpenMP region
@@ -1138,6 +1152,64 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   // the rest.
   const auto write_kicked_ghosts = [&](const int tid) {
     stream_ghosts(tid, [&](const std::uint32_t q) { return kicked_state<Rot>(p, q, 0.5 * dt, dt); });
+  };
+  // A rebuild of the neighbour list (if `rebuild`) and a new partition, every thread
+  // taking part (thread 0 the serial parts), then the ghosts of the new partition.
+  const auto rebuild_and_partition = [&](const int tid, const bool rebuild) {
+    if (rebuild) {
+      if (tid == 0) {
+        rebuilt = true;
+        try { build_begin(nth); } catch (...) { error = std::current_exception(); }
+      }
+      barrier.wait();
+      if (!error) build_candidates(tid, nth);
+      barrier.wait();
+    }
+    if (tid == 0 && !error) {
+      try {
+        if (rebuild) {
+          build_end();
+          if constexpr (!Bond && Fric) history.size_springs_out();
+        }
+        partition_threads(nth);
+      } catch (...) { error = std::current_exception(); }
+    }
+    barrier.wait();
+    if (!error && nth > 1) {
+      write_ghosts(tid);
+      barrier.wait();
+    }
+  };
+  // A thread's walk of its pairs (with the copy of the ghosts it reads), its boundary
+  // slots streamed to their readers (ThreadPartition) at the end.
+  const auto walk = [&](const int tid, ThreadResults& my) {
+    ThreadPartition& tp = partition;
+    ThreadPartition::GhostCopy& ghosts = tp.ghost_copy[std::size_t(tid)];
+    if (tid + 1 < nth) {
+      const std::size_t g0 = tp.receiver_begin[std::size_t(tid) + 1], n = tp.receivers.size() - g0;
+      std::copy_n(tp.ghost_x.begin() + std::ptrdiff_t(g0), n, ghosts.x.begin() + std::ptrdiff_t(g0));
+      std::copy_n(tp.ghost_v.begin() + std::ptrdiff_t(g0), n, ghosts.v.begin() + std::ptrdiff_t(g0));
+      if constexpr (Rot) std::copy_n(tp.ghost_w.begin() + std::ptrdiff_t(g0), n, ghosts.w.begin() + std::ptrdiff_t(g0));
+    }
+    const PairKernel<Adh, Fric, Bond, Rot, Per> compute{
+        {c.pair_normal, c.pair_tangential, 2.0 * c.damping, c.tangential_damping_ratio},
+        {c.bridge, c.damping, c.bridge_tangential_damping_ratio},
+        {c.bridge, c.pair_normal, c.pair_tangential, c.damping},
+        &domain, p.x.data(), p.v.data(), p.w.data(), p.r.data(),
+        pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
+        Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), ghosts.x.data(), ghosts.v.data(),
+        ghosts.w.data(), tp.ghost_r.data(), tp.ghost_of.data(), history.view(), h_dt,
+        {strain_rate[0], strain_rate[1], strain_rate[2]}, strain_rate != Vec3::Zero()};
+    ThreadPartition::SlotBuffer& own_slots = tp.slot_buffer[std::size_t(tid)];
+    const PairSlots slots{p.f.data(), p.t.data(), record_pair_forces ? pairs.force_on_i.data() : nullptr, tp.slot.data(),
+                          own_slots.F.data(), own_slots.T.data()};
+    walk_pairs<Rot>(isa, compute, tp, tid, my, slots);
+    if (tid + 1 < nth) {  // the slots to their readers (ThreadPartition)
+      const std::size_t s0 = tp.slot_begin[std::size_t(tid)], n = own_slots.F.size();
+      stream_copy(tp.received_F.data() + s0, own_slots.F.data(), n);
+      if constexpr (Rot) stream_copy(tp.received_T.data() + s0, own_slots.T.data(), n);
+      stream_fence();  // (before the done flag, a release store)
+    }
   };
   const bool timing = time_phases;
   std::vector<PhaseSlot> phase(timing ? std::size_t(nth) : 0);
@@ -1172,6 +1244,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
         kicked[std::size_t(tid)].set();
       }
       drift_max[std::size_t(tid)] = kick_drift<Rot>(p, x_at_build, b, e, dt);
+      if (speculate) drifted[std::size_t(tid)].set();
       // (after a new partition, and after a rebuild, they are written again below)
       if (!repartition && !free_kick) write_ghosts(tid);
       clock.lap(PassPhase::Kick);
@@ -1187,26 +1260,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
         const bool rebuild = *std::max_element(drift_max.begin(), drift_max.end()) > rebuild_limit;
         if (rebuild || repartition) {
           measure = false;
-          if (rebuild) {
-            if (tid == 0) {
-              rebuilt = true;
-              try { build_begin(nth); } catch (...) { error = std::current_exception(); }
-            }
-            barrier.wait();
-            if (!error) build_candidates(tid, nth);
-            barrier.wait();
-          }
-          if (tid == 0 && !error) {
-            try {
-              if (rebuild) build_end();
-              partition_threads(nth);
-            } catch (...) { error = std::current_exception(); }
-          }
-          barrier.wait();
-          if (!error && nth > 1) {
-            write_ghosts(tid);
-            barrier.wait();
-          }
+          rebuild_and_partition(tid, rebuild);
           clock.lap(PassPhase::Rebuild);
         }
       }
@@ -1214,33 +1268,26 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     clock.lap(PassPhase::Barrier);
     const double t_resumed = measure ? PhaseClock::now() : 0.0;
     if (!error) {
+      walk(tid, my);
+      if (speculate) {
+        // The other ranges' drifts: the same maxima on every thread, the same branch.
+        for (int u = 0; u < nth; ++u)
+          if (u != tid) drifted[std::size_t(u)].wait();
+        if (*std::max_element(drift_max.begin(), drift_max.end()) > rebuild_limit) [[unlikely]] {
+          measure = false;
+          clock.lap(PassPhase::Walk);
+          barrier.wait();  // (every walk done: the rebuild rewrites what they read)
+          rebuild_and_partition(tid, true);
+          clock.lap(PassPhase::Rebuild);
+          if (!error) {
+            my = ThreadResults{};
+            walk(tid, my);
+          }
+        }
+      }
+    }
+    if (!error) {
       ThreadPartition& tp = partition;
-      ThreadPartition::GhostCopy& ghosts = tp.ghost_copy[std::size_t(tid)];
-      if (tid + 1 < nth) {
-        const std::size_t g0 = tp.receiver_begin[std::size_t(tid) + 1], n = tp.receivers.size() - g0;
-        std::copy_n(tp.ghost_x.begin() + std::ptrdiff_t(g0), n, ghosts.x.begin() + std::ptrdiff_t(g0));
-        std::copy_n(tp.ghost_v.begin() + std::ptrdiff_t(g0), n, ghosts.v.begin() + std::ptrdiff_t(g0));
-        if constexpr (Rot) std::copy_n(tp.ghost_w.begin() + std::ptrdiff_t(g0), n, ghosts.w.begin() + std::ptrdiff_t(g0));
-      }
-      const PairKernel<Adh, Fric, Bond, Rot, Per> compute{
-          {c.pair_normal, c.pair_tangential, 2.0 * c.damping, c.tangential_damping_ratio},
-          {c.bridge, c.damping, c.bridge_tangential_damping_ratio},
-          {c.bridge, c.pair_normal, c.pair_tangential, c.damping},
-          &domain, p.x.data(), p.v.data(), p.w.data(), p.r.data(),
-          pairs.i.data(), pairs.j.data(), pairs.R_star.data(), pairs.m_star.data(), pairs.inv_R_star.data(),
-          Bond ? pairs.bridge_damping.data() : nullptr, pairs.touching.data(), ghosts.x.data(), ghosts.v.data(),
-          ghosts.w.data(), tp.ghost_r.data(), tp.ghost_of.data(), history.view(), h_dt,
-          {strain_rate[0], strain_rate[1], strain_rate[2]}, strain_rate != Vec3::Zero()};
-      ThreadPartition::SlotBuffer& own_slots = tp.slot_buffer[std::size_t(tid)];
-      const PairSlots slots{p.f.data(), p.t.data(), record_pair_forces ? pairs.force_on_i.data() : nullptr, tp.slot.data(),
-                            own_slots.F.data(), own_slots.T.data()};
-      walk_pairs<Rot>(isa, compute, tp, tid, my, slots);
-      if (tid + 1 < nth) {  // the slots to their readers (ThreadPartition)
-        const std::size_t s0 = tp.slot_begin[std::size_t(tid)], n = own_slots.F.size();
-        stream_copy(tp.received_F.data() + s0, own_slots.F.data(), n);
-        if constexpr (Rot) stream_copy(tp.received_T.data() + s0, own_slots.T.data(), n);
-        stream_fence();  // (before the done flag, a release store)
-      }
       if (nth > 1) walked[std::size_t(tid)].set();  // (on one thread nobody waits)
       clock.lap(PassPhase::Walk);
       // Particles that receive boundary contributions wait for the walks of the earlier
@@ -1283,6 +1330,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     ++phase_sums.passes;
   }
   if (error) std::rethrow_exception(error);
+  if constexpr (!Bond && Fric) history.swap_springs();  // (the walk's springs: the history now)
   pair_forces_current = record_pair_forces;
 
   // Serial, in a fixed order: guards, breaks (in pair order), platen totals, escapes.
@@ -1332,7 +1380,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   int leaving = 0;
   for (const auto& r : results) { first_bad = std::min(first_bad, r.first_bad); leaving += r.leaving; }
   finish_particles(first_bad, leaving);
-  if (stepping && nth > 1) {
+  if (Bond && stepping && nth > 1) {
     // The bound for the next step (Impl::drift_bound_d2): |x' - x_b| <= |x - x_b| + dt |v'|,
     // from this kick's drifts (0 after a rebuild: x_at_build is x) and the next kick's
     // velocities (frozen particles stay put).

@@ -181,7 +181,8 @@ struct System::Impl {
   // compute it against x_at_build) made at the end of each step's force pass, from the
   // drifts of its kick and the velocities the next kick will give: (sqrt(D) + dt |v'|)^2.
   // While it is below rebuild_d2(), the next step cannot rebuild, so its threads need not
-  // meet after the kick (forces.cpp, force_pass). Every setter that changes what the next
+  // meet after the kick (forces.cpp, force_pass). Kept with bonds only: without, a step's
+  // threads walk before they know whether it rebuilds, and walk again if it does. Every setter that changes what the next
   // kick computes (positions, velocities, masses, the time step, the cell) clears it
   // (drift_bound_valid), as does any pass that is not a step.
   double drift_bound_d2 = 0.0;

@@ -25,6 +25,9 @@ struct PairHistory {
   // changes a kernel makes go through here.
   struct View {
     Vec3* __restrict tangential;
+    // Where a walk without bonds writes the springs it advances (tangential_next below; the
+    // bonded kernels advance every field in place, and this is null).
+    Vec3* __restrict tangential_out;
     BridgeState* __restrict bridge;      // the bridge fields: null without bonds
     double* __restrict ref_distance;
     Vec3* __restrict bending;
@@ -51,6 +54,13 @@ struct PairHistory {
   std::vector<Vec3> bending;         // accumulated bending rotation theta_T (i relative to j)
   std::vector<double> twisting;      // accumulated twisting rotation theta_N
   bool bonds = false;
+  // Without bonds, the springs a force pass writes: it reads the step's springs from
+  // `tangential` and writes the advanced ones here, then the two are swapped (swap_springs).
+  // Until the swap the step's springs are intact, so a two-thread step can walk its pairs
+  // before it knows whether it must rebuild the list, and walk again from the same state in
+  // the rare step that must (forces.cpp, force_pass). Scratch: not a field of the history
+  // (not carried, saved or restored), sized by size_springs_out.
+  std::vector<Vec3> tangential_next;
 
   // f(member pointer) for every field this history holds.
   template <class F>
@@ -85,8 +95,20 @@ struct PairHistory {
   }
 
   View view() {
-    return {tangential.data(), bonds ? bridge.data() : nullptr, bonds ? ref_distance.data() : nullptr,
-            bonds ? bending.data() : nullptr, bonds ? twisting.data() : nullptr};
+    return {tangential.data(), bonds ? nullptr : tangential_next.data(), bonds ? bridge.data() : nullptr,
+            bonds ? ref_distance.data() : nullptr, bonds ? bending.data() : nullptr,
+            bonds ? twisting.data() : nullptr};
+  }
+  // Without bonds: tangential_next as long as the list (before a force pass's walk, and
+  // after a rebuild in it). Its values are never read before the walk writes them.
+  void size_springs_out() {
+    if (bonds) return;
+    reserve_room(tangential_next, tangential.size());
+    tangential_next.resize(tangential.size());
+  }
+  // Without bonds, after a force pass's walk: its springs become the history.
+  void swap_springs() {
+    if (!bonds) tangential.swap(tangential_next);
   }
   bool bonded(std::size_t k) const { return bonds && bridge[k] != BridgeState::None; }
   // A stress-free intact bridge at centre distance d.
