@@ -5,7 +5,8 @@
 # per phase function (walk, particle finish, kick) the instructions of the timed steps and
 # the two-thread total against the one-thread one. The waits are left out: callgrind runs
 # one thread at a time, so a thread's spin on a flag (threads.hpp) and libgomp's barrier
-# count whatever the other thread took, not what the engine does.
+# count whatever the other thread took, not what the engine does. (The spin's atomic loads
+# and pauses, inlined from the standard headers, count as waits too.)
 # Separating the engine's own spin from the function it is inlined into needs line
 # information: give a build of the release flags with -g (the same code), e.g.
 #   cmake -S . -B build/relg -DCMAKE_BUILD_TYPE=Release -DCMAKE_CXX_FLAGS_RELEASE="-O3 -DNDEBUG -g"
@@ -50,7 +51,9 @@ def count(path):
         n, src, fn = int(m.group(1).replace(",", "")), m.group(2), m.group(3)
         if src != "???":
             lines_known = True
-        if "libgomp" in line or src.endswith("threads.hpp"):
+        # (the spin's atomic loads and pause are inlined from these headers; the few other
+        # instructions from them, a flag's store and the fences, are a handful a step)
+        if "libgomp" in line or src.endswith(("threads.hpp", "atomic_base.h", "atomic_wait.h", "xmmintrin.h")):
             waits += n
             continue
         head = fn.replace("(anonymous namespace)", "").split("<")[0].split("(")[0]

@@ -30,6 +30,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <exception>
 #include <limits>
@@ -68,9 +69,25 @@ namespace {
   dst = src;
 #endif
 }
-// n Vec3 from src to dst with stream_store.
+// n Vec3 from src to dst with non-temporal stores, as stream_store, 16 bytes at a time
+// (movntpd) where dst is 16-byte aligned: half the instructions of one double at a time.
 inline void stream_copy(Vec3* dst, const Vec3* src, std::size_t n) {
-  for (std::size_t e = 0; e < n; ++e) stream_store(dst[e], src[e]);
+#if defined(__SSE2__)
+  static_assert(sizeof(Vec3) == 3 * sizeof(double));
+  double* d = reinterpret_cast<double*>(dst);
+  const double* s = reinterpret_cast<const double*>(src);
+  std::size_t m = 3 * n, e = 0;
+  const auto one = [&](std::size_t k) {
+    long long bits;
+    std::memcpy(&bits, &s[k], sizeof bits);
+    _mm_stream_si64(reinterpret_cast<long long*>(&d[k]), bits);
+  };
+  if (m > 0 && reinterpret_cast<std::uintptr_t>(d) % 16 != 0) one(e++);
+  for (; e + 2 <= m; e += 2) _mm_stream_pd(&d[e], _mm_loadu_pd(&s[e]));
+  if (e < m) one(e);
+#else
+  std::copy_n(src, n, dst);
+#endif
 }
 inline void stream_fence() {
 #if defined(__SSE2__)
