@@ -610,10 +610,15 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
   alignas(64) std::int64_t pair[kChunk], pi[kChunk], pj[kChunk];
   alignas(64) double dxs[3][kChunk], d2s[kChunk];
   alignas(64) double F[3][kChunk], Ti[3][kChunk], Tj[3][kChunk], S[3][kChunk], ratio[kChunk];
+  // (a range with boundary pairs) the staged contacts' entries in descending pair order:
+  // the two segments added in that order through it, without merge_descending's compare
+  // per contact (a branch on the data; two threads -1.1M instructions in 200 steps of the
+  // agglomerate, docs/BENCHMARKS.md)
+  alignas(64) std::uint8_t order[Boundary ? kChunk : 1];
   RunSums<Rot> run{out};
   for (std::size_t k1 = ke; k1 > kb;) {
     const std::size_t k0 = k1 - std::min(kChunk, k1 - kb);
-    int nc = 0, nb = 0;
+    int nc = 0, nb = 0, no = 0;
     // One pair staged, compiled once for the pairs within the range and once for the
     // boundary pairs, behind a branch: the selects of a single body (j's arrays or its
     // ghost's, front or back) cost every pair of a range with boundary pairs ~1.8 ns, 14 %
@@ -633,6 +638,7 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
       }
       compute.touching[k] = 1;
       const int m = boundary ? int(kChunk) - 1 - nb++ : nc++;
+      if constexpr (Boundary) order[no++] = std::uint8_t(m);
       pair[m] = std::int64_t(k);
       pi[m] = i;
       pj[m] = j;
@@ -689,7 +695,14 @@ template <bool Rot, bool Fric, bool Boundary, class Kernel>
       add_pair_to_j<Rot>(out, k, std::uint32_t(pj[m]), boundary, fi,
                          Rot ? Vec3(Tj[0][m], Tj[1][m], Tj[2][m]) : Vec3::Zero());
     };
-    merge_descending(pair, nc, int(kChunk), nb, add);
+    if (Boundary && nb > 0) {
+      for (int t = 0; t < no; ++t) {
+        const int m = order[t];
+        add(m, m >= nc);
+      }
+    } else {
+      for (int m = 0; m < nc; ++m) add(m, false);
+    }
     k1 = k0;
   }
   run.end();
