@@ -7,6 +7,7 @@
 //                [--thread-policy adaptive|fixed] [--background-load [--load-after-warmup]]
 //                [--step-times FILE]
 //                [--isa auto|generic|avx2] [--phase-times] [--lockstep-control]
+//                [--alternate-threads]
 //
 // --sample crushes the particles of an "x y z r" file (metres) instead of cutting one from
 // the cached packing, so the very same particles can be run in another code; they are put in
@@ -31,6 +32,14 @@
 // same host. Lockstep / serial is what two threads can give at best when they meet once
 // per step: the engine's own two-thread run on a sample of twice the copy's size has the
 // same work per thread and step (run it with --particles halved).
+// --alternate-threads times the engine itself on one thread and on --threads threads
+// (fixed), alternated in blocks of 100 steps on the same System (the results are the same
+// bits with any thread count, so the run is one trajectory): each block of --threads
+// threads is compared with the one-thread block just before it, both seeing the host of
+// the same fraction of a second. The first 10 steps of each block (the new partition, the
+// ranges' data moving between the cores' caches) are timed but left out of the per-block
+// ratios and the median steps. Prints the median of the per-block ratios, the ratio at the
+// median step and the overall one.
 #include <algorithm>
 #include <chrono>
 #include <csignal>
@@ -142,6 +151,73 @@ int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, 
                    copies, sample.x.size(), serial_steps, kBlock, rs, rp, rp / rs, mp > 0.0 ? ms / mp : 0.0);
   return 0;
 }
+
+// --alternate-threads (see the header).
+int alternate_threads(const scene::CrushSpec& spec, const scene::Sample& sample, int threads, long long steps,
+                      bool as_json) {
+  scene::CrushSetup setup;
+  dem::System sys = scene::make_crush_system(spec, sample, setup);
+  sys.set_thread_policy({false});
+  squeeze(sys, spec, setup);
+  constexpr long long kBlock = 100, kSettle = 10;
+  double one = 0.0, many = 0.0;  // all steps' times
+  long long one_steps = 0, many_steps = 0;
+  std::vector<double> one_step, many_step;  // the settled steps' times
+  std::vector<double> block_ratio;          // per pair: the one-thread block's settled time / the next block's
+  const auto now = [] { return std::chrono::steady_clock::now(); };
+  try {
+    omp_set_num_threads(1);
+    sys.run(50);  // warm-up
+    double one_block = 0.0;
+    for (long long done = 0; done < 2 * steps; done += kBlock) {
+      const bool single = (done / kBlock) % 2 == 0;
+      omp_set_num_threads(single ? 1 : threads);
+      const long long n = std::min(kBlock, 2 * steps - done);
+      double settled = 0.0;
+      for (long long k = 0; k < n; ++k) {
+        const auto t0 = now();
+        sys.step();
+        const double dt = std::chrono::duration<double>(now() - t0).count();
+        if (sys.threads_last_step() != (single ? 1 : threads))
+          throw std::runtime_error("a step ran with " + std::to_string(sys.threads_last_step()) + " threads");
+        (single ? one : many) += dt;
+        if (k >= kSettle) {
+          settled += dt;
+          (single ? one_step : many_step).push_back(dt);
+        }
+      }
+      (single ? one_steps : many_steps) += n;
+      if (single) one_block = settled;
+      else if (one_block > 0.0 && n == kBlock) block_ratio.push_back(one_block / settled);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "powdem-bench: run failed: %s\n", e.what());
+    return 1;
+  }
+  omp_set_num_threads(threads);
+  const auto median = [](std::vector<double> x) {
+    std::sort(x.begin(), x.end());
+    return x.empty() ? 0.0 : x[x.size() / 2];
+  };
+  const double np = double(sample.x.size());
+  const double r1 = np * double(one_steps) / one, rn = np * double(many_steps) / many;
+  const double m1 = median(one_step), mn = median(many_step), mb = median(block_ratio);
+  const auto [lo, hi] = std::minmax_element(block_ratio.begin(), block_ratio.end());
+  nlohmann::json j = {{"alternate", threads}, {"particles", sample.x.size()}, {"steps_each", one_steps},
+                      {"block", kBlock}, {"blocks_compared", block_ratio.size()},
+                      {"one_thread_particle_steps_per_second", r1}, {"threads_particle_steps_per_second", rn},
+                      {"ratio", rn / r1}, {"ratio_at_median_step", mn > 0.0 ? m1 / mn : 0.0},
+                      {"median_block_ratio", mb},
+                      {"block_ratio_min", block_ratio.empty() ? 0.0 : *lo},
+                      {"block_ratio_max", block_ratio.empty() ? 0.0 : *hi}};
+  if (as_json) std::printf("%s\n", j.dump().c_str());
+  else std::printf("alternated: %zu particles, %lld steps each on 1 and %d threads in blocks of %lld: %d threads / 1 "
+                   "median of %zu block pairs %.3f (%.3f-%.3f), at the median step %.3f, overall %.3f\n",
+                   sample.x.size(), one_steps, threads, kBlock, threads, block_ratio.size(), mb,
+                   block_ratio.empty() ? 0.0 : *lo, block_ratio.empty() ? 0.0 : *hi, mn > 0.0 ? m1 / mn : 0.0,
+                   rn / r1);
+  return 0;
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -171,6 +247,9 @@ int main(int argc, char** argv) {
   app.add_option("--isa", isa, "force kernel: auto (the CPU's best, or POWDEM_ISA), generic or avx2")
       ->check(CLI::IsMember({"auto", "generic", "avx2"}))->capture_default_str();
   app.add_flag("--phase-times", phase_times, "report each phase's wall time per thread (us per step)");
+  bool alternate = false;
+  app.add_flag("--alternate-threads", alternate,
+               "the engine on 1 and on --threads threads, alternated in blocks of 100 steps (median ratio of neighbouring blocks)");
   bool lockstep = false;
   app.add_flag("--lockstep-control", lockstep,
                "--threads independent copies, stepped by one thread in turn or one per thread in lockstep");
@@ -231,6 +310,13 @@ int main(int argc, char** argv) {
 
   scene::CrushSetup setup;
   if (lockstep) return lockstep_control(spec, prep.sample, threads, steps, as_json);
+  if (alternate) {
+    if (threads < 2) {
+      std::fprintf(stderr, "powdem-bench: --alternate-threads needs --threads of 2 or more\n");
+      return 2;
+    }
+    return alternate_threads(spec, prep.sample, threads, steps, as_json);
+  }
   dem::System sys = scene::make_crush_system(spec, prep.sample, setup);
   squeeze(sys, spec, setup);
   const long long rebuilds0 = sys.rebuild_count();
