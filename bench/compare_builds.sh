@@ -21,8 +21,8 @@ for _ in $(seq "$repeats"); do
   for scene in agglomerate aggregate; do for src in own shared; do for t in 1 2; do for which in A B; do
     bench=$a; [ "$which" = B ] && bench=$b
     args=(); [ "$src" = shared ] && args=(--sample "$sample")
-    v=$("$bench" --scene "$scene" --threads "$t" --thread-policy fixed --steps "$steps" "${args[@]}" --json |
-        python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])')
+    out=$("$bench" --scene "$scene" --threads "$t" --thread-policy fixed --steps "$steps" "${args[@]}" --json)
+    v=$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])')
     echo "$scene $src $t $which $v" >> "$raw"
   done; done; done; done
 done

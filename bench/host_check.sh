@@ -14,8 +14,8 @@ bench="$build/bench/powdem-bench"
 rt=$("$build/bench/powdem-core-latency" | sed -n 's/.*round trip \([0-9.]*\) ns.*/\1/p')
 rates=()
 for cpu in 0 1; do
-  rates+=("$(taskset -c "$cpu" "$bench" --scene aggregate --threads 1 --steps 800 --sample "$here/lammps/agglomerate_5000.txt" --json |
-             python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])')")
+  out=$(taskset -c "$cpu" "$bench" --scene aggregate --threads 1 --steps 800 --sample "$here/lammps/agglomerate_5000.txt" --json)
+  rates+=("$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])')")
 done
 python3 - "$rt" "${rates[@]}" <<'PY'
 import sys

@@ -26,12 +26,16 @@ bench="$build/bench/powdem-bench"
 field() { python3 -c 'import json,sys; d=json.load(sys.stdin); print(" ".join(str(d[k]) for k in sys.argv[1:]))' "$@"; }
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 "$here/host_check.sh" "$build"
+# Each run to its end before anything parses it: a parser started beside a two-thread run
+# (a pipe) takes a core during its timed steps (the aggregate's: 15-20 % slower, session 19).
+rows=""
 for _ in $(seq "$rounds"); do
-  one=$("$bench" --scene "$scene" --threads 1 --steps "$steps" --json | field particle_steps_per_second particle_steps_per_second_at_median_step)
-  two=$("$bench" --scene "$scene" --threads 2 --thread-policy fixed --steps "$steps" --json | field particle_steps_per_second particle_steps_per_second_at_median_step)
-  ctl=$("$bench" --scene "$scene" --threads 2 --particles 2500 --steps "$steps" --lockstep-control --json | field ratio ratio_at_median_step)
-  echo "$one $two $ctl"
-done | python3 -c '
+  out=$("$bench" --scene "$scene" --threads 1 --steps "$steps" --json); one=$(echo "$out" | field particle_steps_per_second particle_steps_per_second_at_median_step)
+  out=$("$bench" --scene "$scene" --threads 2 --thread-policy fixed --steps "$steps" --json); two=$(echo "$out" | field particle_steps_per_second particle_steps_per_second_at_median_step)
+  out=$("$bench" --scene "$scene" --threads 2 --particles 2500 --steps "$steps" --lockstep-control --json); ctl=$(echo "$out" | field ratio ratio_at_median_step)
+  rows+="$one $two $ctl"$'\n'
+done
+printf '%s' "$rows" | python3 -c '
 import sys, statistics as st
 scene = sys.argv[1]
 rows = [list(map(float, l.split())) for l in sys.stdin]

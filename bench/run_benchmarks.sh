@@ -22,8 +22,8 @@ for scene in repulsive agglomerate aggregate; do
   for t in 1 2; do
     vals=()
     for _ in $(seq "$repeats"); do
-      vals+=("$("$bench" --scene "$scene" --threads "$t" --steps "$steps" --sample "$file" --json |
-                python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])')")
+      out=$("$bench" --scene "$scene" --threads "$t" --steps "$steps" --sample "$file" --json)
+      vals+=("$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])')")
     done
     m=$(printf '%s\n' "${vals[@]}" | median)
     lo=$(printf '%s\n' "${vals[@]}" | sort -g | head -1)
