@@ -134,7 +134,51 @@ struct alignas(64) ThreadResults {  // (a cache line of its own per thread)
   std::size_t first_bad = std::numeric_limits<std::size_t>::max();
   int leaving = 0;
   double v_next_max2 = 0.0;  // largest |v + dt/2 f/m|^2 after the second kick: the next kick's (Impl::drift_bound_d2)
+
+  // As a new one, keeping the lists' storage (PassScratch).
+  void reset() {
+    worst = Worst{};
+    breaks.clear();
+    for (double& w : platen_worst) w = 0.0;
+    for (auto& l : platen_touching) l.clear();
+    first_bad = std::numeric_limits<std::size_t>::max();
+    leaving = 0;
+    v_next_max2 = 0.0;
+  }
 };
+// A pass's per-thread results, drifts and flags, kept from pass to pass by the thread that
+// runs the passes (thread_local: Systems stepped at once by different threads each have
+// theirs), so that a step allocates nothing: a new set each step cost two threads ~0.5 us
+// before the region and the platen lists' growth in the finish (docs/BENCHMARKS.md, issue
+// 12 session 19).
+struct PassScratch {
+  std::vector<ThreadResults> results;
+  std::vector<double> drift_max;
+  std::unique_ptr<DoneFlag[]> walked, kicked, drifted;
+  int flags = 0;  // the flag arrays' length
+
+  void start(int nth) {
+    const std::size_t n = std::size_t(nth);
+    if (results.size() != n) results.resize(n);
+    for (ThreadResults& r : results) r.reset();
+    drift_max.assign(n, 0.0);
+    if (flags < nth) {
+      walked.reset(new DoneFlag[n]);
+      kicked.reset(new DoneFlag[n]);
+      drifted.reset(new DoneFlag[n]);
+      flags = nth;
+    }
+    for (int t = 0; t < nth; ++t) {
+      walked[std::size_t(t)].reset();
+      kicked[std::size_t(t)].reset();
+      drifted[std::size_t(t)].reset();
+    }
+  }
+};
+PassScratch& pass_scratch() {
+  static thread_local PassScratch scratch;
+  return scratch;
+}
 }  // namespace
 
 // Estimated cost of the work items of a step, in units of about 25 instructions (callgrind,
@@ -1114,10 +1158,12 @@ template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
 bool System::Impl::force_pass(PassMode mode, int nth) {
   const bool stepping = mode == PassMode::Step;
   if (!stepping && (!partition.valid || partition.threads != nth)) partition_threads(nth);
-  std::vector<ThreadResults> results(static_cast<std::size_t>(nth));
-  std::vector<double> drift_max(static_cast<std::size_t>(nth), 0.0);
+  PassScratch& scratch = pass_scratch();
+  scratch.start(nth);
+  std::vector<ThreadResults>& results = scratch.results;
+  std::vector<double>& drift_max = scratch.drift_max;
   SpinBarrier barrier(nth);
-  const std::unique_ptr<DoneFlag[]> walked(nth > 1 ? new DoneFlag[std::size_t(nth)] : nullptr);
+  DoneFlag* const walked = scratch.walked.get();
   const double rebuild_limit = rebuild_d2();
   // Contacts change as the sample deforms: the cost-balanced partition is redone now and then.
   const bool stale_partition = nth > 1 && step_count - partition.made_at_step >= ThreadPartition::kMaxAge;
@@ -1139,8 +1185,8 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   constexpr bool speculative = !Bond;
   const bool free_kick = may_skip && (speculative || (bounded && drift_bound_d2 < rebuild_limit * (1.0 - 1e-3)));
   const bool speculate = speculative && free_kick;
-  const std::unique_ptr<DoneFlag[]> kicked(free_kick ? new DoneFlag[std::size_t(nth)] : nullptr);
-  const std::unique_ptr<DoneFlag[]> drifted(speculate ? new DoneFlag[std::size_t(nth)] : nullptr);
+  DoneFlag* const kicked = scratch.kicked.get();
+  DoneFlag* const drifted = scratch.drifted.get();
   if constexpr (!Bond && Fric) history.size_springs_out();
   bool rebuilt = false;
   std::exception_ptr error;
@@ -1310,7 +1356,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
           rebuild_and_partition(tid, true);
           clock.lap(PassPhase::Rebuild);
           if (!error) {
-            my = ThreadResults{};
+            my.reset();
             walk(tid, my);
           }
         }

@@ -77,6 +77,8 @@ class DoneFlag {
     done_.notify_all();
   }
   void wait() { wait_while_equal(done_, 0); }
+  // For the next pass, before its threads start (their start publishes it).
+  void reset() { done_.store(0, std::memory_order_relaxed); }
 
  private:
   alignas(64) std::atomic<int> done_{0};
