@@ -204,9 +204,16 @@ constexpr double kFarPairCost = 1.0, kContactCost = 16.0, kBridgeCost = 24.0, kP
 // step; median step -2.7 % on the shared agglomerate and aggregate, session 14).
 constexpr double kBoundaryPairCost = 12.0, kReceiverCost = 30.0;
 // Measured speeds (ThreadPartition::busy): at least this many ordinary steps per partition,
-// and shares by speed only when two threads' speeds differ by more than this fraction.
+// and shares by speed only when two threads' speeds differ by more than this fraction. It
+// was 0.10, so as not to chase the measurement's scatter; but the cost model's error is of
+// that order too and always the same way (since the walk without bonds needs no velocity
+// bound, the receivers' owner idled 9-12 us at the end of each agglomerate step), and
+// shares by speed always balance it: that idle 11.1 -> 4.4 us on the own agglomerate, 12.0
+// -> 4.7 on the shared one, +1.1-1.2 % overall (band 0.03: 5.0 and 6.1 us; the aggregate,
+// already balanced, the same with either; 5 alternated runs each, docs/BENCHMARKS.md issue
+// 12 session 19).
 constexpr long long kSpeedPasses = 50;
-constexpr double kSpeedBand = 0.10;
+constexpr double kSpeedBand = 0.0;
 }  // namespace
 
 // Thread t owns the particles [b_t, b_t+1) and the pairs whose i is one of them; its work is
@@ -223,8 +230,7 @@ void System::Impl::partition_threads(int threads) {
   // every kMaxAge steps, every partition ends so.)
   if (tp.speed.size() != std::size_t(threads)) tp.speed.assign(std::size_t(threads), 0.0);
   if (tp.threads == threads) update_speeds(tp.speed, tp.busy, tp.work_of, kSpeedPasses);
-  // The shares of the work (work_shares.hpp): equal unless the speeds differ by more than
-  // kSpeedBand.
+  // The shares of the work (work_shares.hpp): by the measured speeds (kSpeedBand).
   const std::vector<double> share = work_shares(tp.speed, kSpeedBand);
   tp.busy.assign(std::size_t(threads), {});
   tp.threads = threads;

@@ -37,7 +37,7 @@ inline void update_speeds(std::vector<double>& speed, const std::vector<ThreadBu
 // The share of the work for each thread: equal unless every thread's speed is measured and
 // the fastest exceeds the slowest by more than `band` (a fraction), then in proportion to
 // the speeds. (The measurement's scatter between equal cores is a few per cent; within the
-// band the cut stays where the cost model alone puts it.)
+// band the cut stays where the cost model alone puts it. The engine's band: forces.cpp.)
 inline std::vector<double> work_shares(const std::vector<double>& speed, double band) {
   std::vector<double> share(speed.size(), speed.empty() ? 0.0 : 1.0 / double(speed.size()));
   if (speed.empty()) return share;
