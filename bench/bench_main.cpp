@@ -76,6 +76,15 @@ void squeeze(dem::System& sys, const scene::CrushSpec& spec, const scene::CrushS
   sys.set_platen_velocity(1, dem::Vec3(0, 0, -v));
 }
 
+// The two alternated modes (--lockstep-control, --alternate-threads) switch every kBlock steps.
+constexpr long long kBlock = 100;
+std::chrono::steady_clock::time_point now() { return std::chrono::steady_clock::now(); }
+// The median of x (0 when empty).
+double median_of(std::vector<double> x) {
+  std::sort(x.begin(), x.end());
+  return x.empty() ? 0.0 : x[x.size() / 2];
+}
+
 // --lockstep-control (see the header): `copies` independent crushing runs of `sample`.
 int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, int copies, long long steps,
                      bool as_json) {
@@ -86,11 +95,9 @@ int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, 
     sys.back().set_thread_policy({false});
     squeeze(sys.back(), spec, setup);
   }
-  constexpr long long kBlock = 100;
   double serial = 0.0, parallel = 0.0;
   long long serial_steps = 0, parallel_steps = 0;
   std::vector<double> serial_step, parallel_step;  // per step: all copies' one step each
-  const auto now = [] { return std::chrono::steady_clock::now(); };
   const auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
   try {
     omp_set_num_threads(1);  // (each copy's own passes: one thread)
@@ -133,13 +140,9 @@ int lockstep_control(const scene::CrushSpec& spec, const scene::Sample& sample, 
   }
   for (const double t : serial_step) serial += t;
   for (const double t : parallel_step) parallel += t;
-  const auto median = [](std::vector<double> x) {
-    std::sort(x.begin(), x.end());
-    return x.empty() ? 0.0 : x[x.size() / 2];
-  };
   const double n = double(sample.x.size()) * copies;
   const double rs = n * double(serial_steps) / serial, rp = n * double(parallel_steps) / parallel;
-  const double ms = median(serial_step), mp = median(parallel_step);
+  const double ms = median_of(serial_step), mp = median_of(parallel_step);
   nlohmann::json j = {{"control", "lockstep"}, {"copies", copies}, {"particles_per_copy", sample.x.size()},
                       {"steps_each", serial_steps}, {"serial_particle_steps_per_second", rs},
                       {"lockstep_particle_steps_per_second", rp}, {"ratio", rp / rs},
@@ -159,12 +162,11 @@ int alternate_threads(const scene::CrushSpec& spec, const scene::Sample& sample,
   dem::System sys = scene::make_crush_system(spec, sample, setup);
   sys.set_thread_policy({false});
   squeeze(sys, spec, setup);
-  constexpr long long kBlock = 100, kSettle = 10;
+  constexpr long long kSettle = 10;
   double one = 0.0, many = 0.0;  // all steps' times
   long long one_steps = 0, many_steps = 0;
   std::vector<double> one_step, many_step;  // the settled steps' times
   std::vector<double> block_ratio;          // per pair: the one-thread block's settled time / the next block's
-  const auto now = [] { return std::chrono::steady_clock::now(); };
   try {
     omp_set_num_threads(1);
     sys.run(50);  // warm-up
@@ -195,13 +197,9 @@ int alternate_threads(const scene::CrushSpec& spec, const scene::Sample& sample,
     return 1;
   }
   omp_set_num_threads(threads);
-  const auto median = [](std::vector<double> x) {
-    std::sort(x.begin(), x.end());
-    return x.empty() ? 0.0 : x[x.size() / 2];
-  };
   const double np = double(sample.x.size());
   const double r1 = np * double(one_steps) / one, rn = np * double(many_steps) / many;
-  const double m1 = median(one_step), mn = median(many_step), mb = median(block_ratio);
+  const double m1 = median_of(one_step), mn = median_of(many_step), mb = median_of(block_ratio);
   const auto [lo, hi] = std::minmax_element(block_ratio.begin(), block_ratio.end());
   nlohmann::json j = {{"alternate", threads}, {"particles", sample.x.size()}, {"steps_each", one_steps},
                       {"block", kBlock}, {"blocks_compared", block_ratio.size()},
@@ -342,19 +340,19 @@ int main(int argc, char** argv) {
     CALLGRIND_START_INSTRUMENTATION;
     step_times.reserve(std::size_t(steps));
     rebuilt.reserve(std::size_t(steps));
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = now();
     auto t = t0;
     long long builds = sys.rebuild_count();
     for (long long k = 0; k < steps; ++k) {  // (a clock read per step: ~25 ns of a >= 100 us step)
       sys.step();
-      const auto t1 = std::chrono::steady_clock::now();
+      const auto t1 = now();
       step_times.emplace_back(std::chrono::duration<double>(t1 - t).count(), sys.threads_last_step());
       rebuilt.push_back(sys.rebuild_count() != builds);
       builds = sys.rebuild_count();
       t = t1;
       ++threads_used[sys.threads_last_step()];
     }
-    wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    wall = std::chrono::duration<double>(now() - t0).count();
     CALLGRIND_STOP_INSTRUMENTATION;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "powdem-bench: run failed: %s\n", e.what());
@@ -373,10 +371,9 @@ int main(int argc, char** argv) {
   // time; with two threads every such hold stops both (the other waits at the next
   // barrier), so a run's overall rate scatters by +-20 % while its median step does not.
   // Both are reported.
-  std::vector<double> sorted_steps;
-  for (const auto& st : step_times) sorted_steps.push_back(st.first);
-  std::sort(sorted_steps.begin(), sorted_steps.end());
-  const double median_step = sorted_steps.empty() ? 0.0 : sorted_steps[sorted_steps.size() / 2];
+  std::vector<double> times;
+  for (const auto& st : step_times) times.push_back(st.first);
+  const double median_step = median_of(std::move(times));
   long long stalls = 0, rebuild_steps = 0;
   double stalled = 0.0, rebuild_seconds = 0.0;
   for (std::size_t k = 0; k < step_times.size(); ++k) {

@@ -94,17 +94,6 @@ inline void stream_fence() {
   _mm_sfence();
 #endif
 }
-struct Worst {
-  double ratio = 0.0;
-  std::size_t pair = std::numeric_limits<std::size_t>::max();
-  void offer(double ov, std::size_t k) {  // the largest ratio; ties: the lowest pair
-    if (ov > ratio || (ov == ratio && k < pair)) [[unlikely]] { ratio = ov; pair = k; }
-  }
-};
-struct PendingBreak {
-  std::size_t pair;
-  BreakMode mode;
-};
 // A thread's clock between the phase boundaries of a pass (System::set_phase_timing);
 // sums null: not timing (no clock read).
 struct PhaseClock {
@@ -124,61 +113,6 @@ struct alignas(64) PhaseSlot {  // (a cache line of its own per thread)
   std::array<double, kPassPhases> seconds{};
   double end = 0.0;
 };
-// Per-thread results of a force pass, merged serially in a fixed order afterwards.
-struct alignas(64) ThreadResults {  // (a cache line of its own per thread)
-  Worst worst;
-  std::vector<PendingBreak> breaks;
-  static constexpr std::size_t kMaxPlatens = 8;
-  double platen_worst[kMaxPlatens] = {};
-  std::vector<std::uint32_t> platen_touching[kMaxPlatens];  // owned particles touching platen s, ascending
-  std::size_t first_bad = std::numeric_limits<std::size_t>::max();
-  int leaving = 0;
-  double v_next_max2 = 0.0;  // largest |v + dt/2 f/m|^2 after the second kick: the next kick's (Impl::drift_bound_d2)
-
-  // As a new one, keeping the lists' storage (PassScratch).
-  void reset() {
-    worst = Worst{};
-    breaks.clear();
-    for (double& w : platen_worst) w = 0.0;
-    for (auto& l : platen_touching) l.clear();
-    first_bad = std::numeric_limits<std::size_t>::max();
-    leaving = 0;
-    v_next_max2 = 0.0;
-  }
-};
-// A pass's per-thread results, drifts and flags, kept from pass to pass by the thread that
-// runs the passes (thread_local: Systems stepped at once by different threads each have
-// theirs), so that a step allocates nothing: a new set each step cost two threads ~0.5 us
-// before the region and the platen lists' growth in the finish (docs/BENCHMARKS.md, issue
-// 12 session 19).
-struct PassScratch {
-  std::vector<ThreadResults> results;
-  std::vector<double> drift_max;
-  std::unique_ptr<DoneFlag[]> walked, kicked, drifted;
-  int flags = 0;  // the flag arrays' length
-
-  void start(int nth) {
-    const std::size_t n = std::size_t(nth);
-    if (results.size() != n) results.resize(n);
-    for (ThreadResults& r : results) r.reset();
-    drift_max.assign(n, 0.0);
-    if (flags < nth) {
-      walked.reset(new DoneFlag[n]);
-      kicked.reset(new DoneFlag[n]);
-      drifted.reset(new DoneFlag[n]);
-      flags = nth;
-    }
-    for (int t = 0; t < nth; ++t) {
-      walked[std::size_t(t)].reset();
-      kicked[std::size_t(t)].reset();
-      drifted[std::size_t(t)].reset();
-    }
-  }
-};
-PassScratch& pass_scratch() {
-  static thread_local PassScratch scratch;
-  return scratch;
-}
 }  // namespace
 
 // Estimated cost of the work items of a step, in units of about 25 instructions (callgrind,
@@ -1164,12 +1098,11 @@ template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
 bool System::Impl::force_pass(PassMode mode, int nth) {
   const bool stepping = mode == PassMode::Step;
   if (!stepping && (!partition.valid || partition.threads != nth)) partition_threads(nth);
-  PassScratch& scratch = pass_scratch();
-  scratch.start(nth);
-  std::vector<ThreadResults>& results = scratch.results;
-  std::vector<double>& drift_max = scratch.drift_max;
+  pass_scratch.start(nth);
+  std::vector<ThreadResults>& results = pass_scratch.results;
+  std::vector<double>& drift_max = pass_scratch.drift_max;
   SpinBarrier barrier(nth);
-  DoneFlag* const walked = scratch.walked.get();
+  DoneFlag* const walked = pass_scratch.walked.get();
   const double rebuild_limit = rebuild_d2();
   // Contacts change as the sample deforms: the cost-balanced partition is redone now and then.
   const bool stale_partition = nth > 1 && step_count - partition.made_at_step >= ThreadPartition::kMaxAge;
@@ -1191,8 +1124,8 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   constexpr bool speculative = !Bond;
   const bool free_kick = may_skip && (speculative || (bounded && drift_bound_d2 < rebuild_limit * (1.0 - 1e-3)));
   const bool speculate = speculative && free_kick;
-  DoneFlag* const kicked = scratch.kicked.get();
-  DoneFlag* const drifted = scratch.drifted.get();
+  DoneFlag* const kicked = pass_scratch.kicked.get();
+  DoneFlag* const drifted = pass_scratch.drifted.get();
   if constexpr (!Bond && Fric) history.size_springs_out();
   bool rebuilt = false;
   std::exception_ptr error;
@@ -1202,9 +1135,12 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   if (platens.size() > ThreadResults::kMaxPlatens) throw std::logic_error("too many platens");
   const double h_dt = history_dt;
   const KernelIsa isa = kernel_isa();
+  // With bonds, each two-thread step bounds the next one's drifts (drift_bound_d2): the
+  // finish takes the largest velocity the next kick gives, the end of the pass the bound.
+  const bool bound_next = Bond && stepping && nth > 1;
   const ParticleFinish finish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
                               physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
-                              stepping, guards.check_domain, guards.freeze_escaped, Bond && stepping && nth > 1,
+                              stepping, guards.check_domain, guards.freeze_escaped, bound_next,
                               guards.escape_speed_limit * guards.escape_speed_limit * material.E * 4.0 / 3.0 * dem::pi};
 
   // One thread's share of the pass. On one thread it is called directly: an OpenMP region
@@ -1462,7 +1398,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
   int leaving = 0;
   for (const auto& r : results) { first_bad = std::min(first_bad, r.first_bad); leaving += r.leaving; }
   finish_particles(first_bad, leaving);
-  if (Bond && stepping && nth > 1) {
+  if (bound_next) {
     // The bound for the next step (Impl::drift_bound_d2): |x' - x_b| <= |x - x_b| + dt |v'|,
     // from this kick's drifts (0 after a rebuild: x_at_build is x) and the next kick's
     // velocities (frozen particles stay put).

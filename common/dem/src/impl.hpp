@@ -6,6 +6,7 @@
 #include <vector>
 #include <omp.h>
 #include "pair_history.hpp"
+#include "pass_results.hpp"
 #include "threads.hpp"
 #include "work_shares.hpp"
 #include "powdem/dem/contact_model.hpp"
@@ -182,9 +183,9 @@ struct System::Impl {
   // drifts of its kick and the velocities the next kick will give: (sqrt(D) + dt |v'|)^2.
   // While it is below rebuild_d2(), the next step cannot rebuild, so its threads need not
   // meet after the kick (forces.cpp, force_pass). Kept with bonds only: without, a step's
-  // threads walk before they know whether it rebuilds, and walk again if it does. Every setter that changes what the next
-  // kick computes (positions, velocities, masses, the time step, the cell) clears it
-  // (drift_bound_valid), as does any pass that is not a step.
+  // threads walk before they know whether it rebuilds, and walk again if it does. Every
+  // setter that changes what the next kick computes (positions, velocities, masses, the time
+  // step, the cell) clears it (drift_bound_valid), as does any pass that is not a step.
   double drift_bound_d2 = 0.0;
   bool drift_bound_valid = false;
   std::vector<BreakEvent> breaks;
@@ -192,6 +193,7 @@ struct System::Impl {
   std::vector<std::uint32_t> escaped;    // the frozen ones, in order
 
   NeighbourScratch scratch;
+  PassScratch pass_scratch;  // (forces.cpp, force_pass)
 
   // neighbour.cpp: build() = build_begin (serial), build_candidates (per thread chunk),
   // build_end (serial); the parts can run inside a parallel region.
