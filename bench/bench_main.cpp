@@ -176,10 +176,12 @@ int alternate_threads(const scene::CrushSpec& spec, const scene::Sample& sample,
       omp_set_num_threads(single ? 1 : threads);
       const long long n = std::min(kBlock, 2 * steps - done);
       double settled = 0.0;
-      for (long long k = 0; k < n; ++k) {
-        const auto t0 = now();
-        sys.step();
-        const double dt = std::chrono::duration<double>(now() - t0).count();
+      long long k = 0;
+      auto t0 = now();
+      sys.run_while([&] {  // (a block in one region, as the scenes step)
+        const auto t1 = now();
+        const double dt = std::chrono::duration<double>(t1 - t0).count();
+        t0 = t1;
         if (sys.threads_last_step() != (single ? 1 : threads))
           throw std::runtime_error("a step ran with " + std::to_string(sys.threads_last_step()) + " threads");
         (single ? one : many) += dt;
@@ -187,7 +189,8 @@ int alternate_threads(const scene::CrushSpec& spec, const scene::Sample& sample,
           settled += dt;
           (single ? one_step : many_step).push_back(dt);
         }
-      }
+        return ++k < n;
+      });
       (single ? one_steps : many_steps) += n;
       if (single) one_block = settled;
       else if (one_block > 0.0 && n == kBlock) block_ratio.push_back(one_block / settled);
@@ -248,6 +251,9 @@ int main(int argc, char** argv) {
   bool alternate = false;
   app.add_flag("--alternate-threads", alternate,
                "the engine on 1 and on --threads threads, alternated in blocks of 100 steps (median ratio of neighbouring blocks)");
+  bool region_per_step = false;
+  app.add_flag("--region-per-step", region_per_step,
+               "step the timed steps by System::step(), a parallel region each (default: System::run_while, one region)");
   bool lockstep = false;
   app.add_flag("--lockstep-control", lockstep,
                "--threads independent copies, stepped by one thread in turn or one per thread in lockstep");
@@ -343,14 +349,25 @@ int main(int argc, char** argv) {
     const auto t0 = now();
     auto t = t0;
     long long builds = sys.rebuild_count();
-    for (long long k = 0; k < steps; ++k) {  // (a clock read per step: ~25 ns of a >= 100 us step)
-      sys.step();
+    // The scenes' way to step (System::run_while: one parallel region for all steps); a
+    // clock read per step: ~25 ns of a >= 100 us step.
+    long long k = 0;
+    const auto after_each = [&] {
       const auto t1 = now();
       step_times.emplace_back(std::chrono::duration<double>(t1 - t).count(), sys.threads_last_step());
       rebuilt.push_back(sys.rebuild_count() != builds);
       builds = sys.rebuild_count();
       t = t1;
       ++threads_used[sys.threads_last_step()];
+      return ++k < steps;
+    };
+    if (region_per_step) {
+      while (k < steps) {
+        sys.step();
+        after_each();
+      }
+    } else {
+      sys.run_while(after_each);
     }
     wall = std::chrono::duration<double>(now() - t0).count();
     CALLGRIND_STOP_INSTRUMENTATION;
@@ -397,6 +414,7 @@ int main(int argc, char** argv) {
                       {"bonds", setup.bonds}, {"breaks", sys.break_log().size()}, {"time_step", setup.time_step},
                       {"contacts", contacts}, {"thread_policy", policy}, {"threads_used", used},
                       {"background_load", background_load ? (load_after_warmup ? "after warm-up" : "from the start") : "none"}, {"kernel_isa", isa},
+                      {"stepping", region_per_step ? "step" : "run_while"},
                       {"order", sample_file.empty() ? "cut_sample" : file_order ? "file" : "spatial"},
                       {"median_step_seconds", median_step},
                       {"particle_steps_per_second_at_median_step", median_step > 0.0 ? double(n) / median_step : 0.0},
@@ -428,9 +446,10 @@ int main(int argc, char** argv) {
     j["phase_passes"] = pt.passes;
   }
   if (as_json) std::printf("%s\n", j.dump().c_str());
-  else std::printf("%s: %zu particles x %lld steps, %d threads, %s kernel: %.3f s, %.3g particle-steps/s "
+  else std::printf("%s: %zu particles x %lld steps, %d threads, %s kernel, %s: %.3f s, %.3g particle-steps/s "
                    "(median step %.1f us: %.3g; %lld rebuild steps, %.1f ms; %lld stalled steps, %.1f ms)\n%s",
-                   scene_name.c_str(), n, steps, threads, isa.c_str(), wall, double(n) * double(steps) / wall,
+                   scene_name.c_str(), n, steps, threads, isa.c_str(),
+                   region_per_step ? "a region per step" : "one region (run_while)", wall, double(n) * double(steps) / wall,
                    median_step * 1e6, median_step > 0.0 ? double(n) / median_step : 0.0, rebuild_steps,
                    rebuild_seconds * 1e3, stalls, stalled * 1e3, phase_table.c_str());
   return 0;

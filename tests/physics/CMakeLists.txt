@@ -10,6 +10,7 @@ add_executable(powdem_physics_tests
   test_thread_tuner.cpp
   test_rebuild_affine.cpp
   test_thread_switching.cpp
+  test_run_while.cpp
   test_work_shares.cpp)
 # test_thread_tuner.cpp and test_work_shares.cpp test the engine's private ThreadTuner
 # (threads.hpp) and the threads' cut (work_shares.hpp).

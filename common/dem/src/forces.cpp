@@ -35,6 +35,7 @@
 #include <exception>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <type_traits>
 #include <utility>
@@ -1095,53 +1096,82 @@ struct ParticleFinish {
 }  // namespace
 
 template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
-bool System::Impl::force_pass(PassMode mode, int nth) {
+bool System::Impl::force_pass(PassMode mode, int nth, StepLoop* loop) {
   const bool stepping = mode == PassMode::Step;
+  if (loop && !stepping) throw std::logic_error("engine: a loop of passes that are not steps");
   if (!stepping && (!partition.valid || partition.threads != nth)) partition_threads(nth);
-  pass_scratch.start(nth);
-  std::vector<ThreadResults>& results = pass_scratch.results;
-  std::vector<double>& drift_max = pass_scratch.drift_max;
   SpinBarrier barrier(nth);
-  DoneFlag* const walked = pass_scratch.walked.get();
-  const double rebuild_limit = rebuild_d2();
-  // Contacts change as the sample deforms: the cost-balanced partition is redone now and then.
-  const bool stale_partition = nth > 1 && step_count - partition.made_at_step >= ThreadPartition::kMaxAge;
-  // A step whose threads do not meet after the kick: each waits only for the later
-  // ranges' kicks, whose ghosts its walk reads (`kicked`); the last waits for none. Not in
-  // a step that repartitions (known before it starts).
-  // - Without bonds (`speculate`): each thread walks before it knows whether the step must
-  //   rebuild the list; the walk writes its springs apart (PairHistory::tangential_next), so
-  //   the step's histories stay as they were. After its walk each reads the other ranges'
-  //   drifts (`drifted`: set after each kick, long done by then) and, in the rare step that
-  //   must rebuild, all meet, rebuild from those histories and walk again: the same
-  //   results as with the barrier.
-  // - With bonds (their fields advance in place): only in a step that cannot rebuild, which
-  //   a bound tells: that of the last step's drifts and of the velocities this kick gives,
-  //   Impl::drift_bound_d2, below the limit with a margin far above rounding.
-  const bool bounded = drift_bound_valid;
-  drift_bound_valid = false;  // (set again at the end of a step that completes)
-  const bool may_skip = stepping && nth > 1 && partition.valid && partition.threads == nth && !stale_partition;
-  constexpr bool speculative = !Bond;
-  const bool free_kick = may_skip && (speculative || (bounded && drift_bound_d2 < rebuild_limit * (1.0 - 1e-3)));
-  const bool speculate = speculative && free_kick;
-  DoneFlag* const kicked = pass_scratch.kicked.get();
-  DoneFlag* const drifted = pass_scratch.drifted.get();
-  if constexpr (!Bond && Fric) history.size_springs_out();
-  bool rebuilt = false;
-  std::exception_ptr error;
-
   const ContactModel& c = model;
   Particles& p = particles;
-  if (platens.size() > ThreadResults::kMaxPlatens) throw std::logic_error("too many platens");
-  const double h_dt = history_dt;
-  const KernelIsa isa = kernel_isa();
-  // With bonds, each two-thread step bounds the next one's drifts (drift_bound_d2): the
-  // finish takes the largest velocity the next kick gives, the end of the pass the bound.
-  const bool bound_next = Bond && stepping && nth > 1;
-  const ParticleFinish finish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
-                              physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
-                              stepping, guards.check_domain, guards.freeze_escaped, bound_next,
-                              guards.escape_speed_limit * guards.escape_speed_limit * material.E * 4.0 / 3.0 * dem::pi};
+  const int bits = kernel_bits();
+  const std::size_t n_platens = platens.size();
+  const bool timing = time_phases;
+  std::vector<PhaseSlot> phase(timing ? std::size_t(nth) : 0);
+  std::vector<ThreadResults>& results = pass_scratch.results;
+  std::vector<double>& drift_max = pass_scratch.drift_max;
+
+  // The plan of a pass, made by begin_pass() before its threads start: by the calling thread
+  // before the region, or in a loop of steps (StepLoop) by thread 0 between two steps while
+  // the others wait at the barrier, which publishes it.
+  DoneFlag* walked = nullptr;
+  DoneFlag* kicked = nullptr;
+  DoneFlag* drifted = nullptr;
+  double rebuild_limit = 0.0;
+  bool stale_partition = false, free_kick = false, speculate = false, bound_next = false, rebuilt = false;
+  std::exception_ptr error;
+  double h_dt = 0.0, pass_start = 0.0;
+  KernelIsa isa = KernelIsa::Generic;
+  std::optional<ParticleFinish> finish;
+  const auto begin_pass = [&] {
+    if (platens.size() > ThreadResults::kMaxPlatens) throw std::logic_error("too many platens");
+    if (loop) history_dt = dt;
+    pass_scratch.start(nth);
+    walked = pass_scratch.walked.get();
+    kicked = pass_scratch.kicked.get();
+    drifted = pass_scratch.drifted.get();
+    rebuild_limit = rebuild_d2();
+    // Contacts change as the sample deforms: the cost-balanced partition is redone now and then.
+    stale_partition = nth > 1 && step_count - partition.made_at_step >= ThreadPartition::kMaxAge;
+    // A step whose threads do not meet after the kick: each waits only for the later
+    // ranges' kicks, whose ghosts its walk reads (`kicked`); the last waits for none. Not in
+    // a step that repartitions (known before it starts).
+    // - Without bonds (`speculate`): each thread walks before it knows whether the step must
+    //   rebuild the list; the walk writes its springs apart (PairHistory::tangential_next), so
+    //   the step's histories stay as they were. After its walk each reads the other ranges'
+    //   drifts (`drifted`: set after each kick, long done by then) and, in the rare step that
+    //   must rebuild, all meet, rebuild from those histories and walk again: the same
+    //   results as with the barrier.
+    // - With bonds (their fields advance in place): only in a step that cannot rebuild, which
+    //   a bound tells: that of the last step's drifts and of the velocities this kick gives,
+    //   Impl::drift_bound_d2, below the limit with a margin far above rounding.
+    const bool bounded = drift_bound_valid;
+    drift_bound_valid = false;  // (set again at the end of a step that completes)
+    const bool may_skip = stepping && nth > 1 && partition.valid && partition.threads == nth && !stale_partition;
+    constexpr bool speculative = !Bond;
+    free_kick = may_skip && (speculative || (bounded && drift_bound_d2 < rebuild_limit * (1.0 - 1e-3)));
+    speculate = speculative && free_kick;
+    if constexpr (!Bond && Fric) history.size_springs_out();
+    rebuilt = false;
+    error = nullptr;
+    h_dt = history_dt;
+    isa = kernel_isa();
+    // With bonds, each two-thread step bounds the next one's drifts (drift_bound_d2): the
+    // finish takes the largest velocity the next kick gives, the end of the pass the bound.
+    bound_next = Bond && stepping && nth > 1;
+    finish.emplace(ParticleFinish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
+                                  physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
+                                  stepping, guards.check_domain, guards.freeze_escaped, bound_next,
+                                  guards.escape_speed_limit * guards.escape_speed_limit * material.E * 4.0 / 3.0 * dem::pi});
+    if (timing) {
+      for (PhaseSlot& ps : phase) ps = PhaseSlot{};
+      pass_start = PhaseClock::now();
+    }
+    if (stepping) {  // (nothing in the kicks reads these)
+      for (auto& pl : platens) pl.point += dt * pl.velocity;
+      ++step_count;
+      time += dt;
+    }
+  };
 
   // One thread's share of the pass. On one thread it is called directly: an OpenMP region
   // of one thread still ends in libgomp's team barrier, a futex call per step (~2 % of a
@@ -1229,9 +1259,6 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
       stream_fence();  // (before the done flag, a release store)
     }
   };
-  const bool timing = time_phases;
-  std::vector<PhaseSlot> phase(timing ? std::size_t(nth) : 0);
-  const double pass_start = timing ? PhaseClock::now() : 0.0;
   const auto share = [&](const int tid) {
     PhaseClock clock{timing ? &phase[std::size_t(tid)].seconds : nullptr, pass_start};
     clock.lap(PassPhase::Fork);
@@ -1315,7 +1342,7 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
         for (int u = 0; u < tid; ++u) walked[std::size_t(u)].wait();
         if (measure) waited += PhaseClock::now() - w0;
       };
-      finish.run<Rot>(tp, tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1],
+      finish->run<Rot>(tp, tp.particle_begin[std::size_t(tid)], tp.particle_begin[std::size_t(tid) + 1],
                       tp.receiver_begin[std::size_t(tid)], tp.receiver_begin[std::size_t(tid) + 1], my, wait_walks,
                       clock);
       if (measure) {
@@ -1326,111 +1353,157 @@ bool System::Impl::force_pass(PassMode mode, int nth) {
     }
     if (timing) phase[std::size_t(tid)].end = clock.t;
   };
-  if (stepping) {  // (nothing in the kicks reads these)
-    for (auto& pl : platens) pl.point += dt * pl.velocity;
-    ++step_count;
-    time += dt;
-  }
-  if (nth == 1) {
-    share(0);
-  } else {
-#pragma omp parallel num_threads(nth)
-    share(omp_get_thread_num());
-  }
-  if (timing) {
-    const double end = PhaseClock::now();
-    if (phase_sums.seconds.size() < std::size_t(nth)) phase_sums.seconds.resize(std::size_t(nth), {});
-    for (int t = 0; t < nth; ++t) {
-      PhaseSlot& ps = phase[std::size_t(t)];
-      ps.seconds[std::size_t(PassPhase::Join)] += end - ps.end;
-      for (int k = 0; k < kPassPhases; ++k) phase_sums.seconds[std::size_t(t)][std::size_t(k)] += ps.seconds[std::size_t(k)];
+  // After the threads' shares: phase times, then (serial, in a fixed order) guards,
+  // breaks (in pair order), platen totals, escapes. Returns whether the pass rebuilt.
+  const auto conclude = [&]() -> bool {
+    if (timing) {
+      const double end = PhaseClock::now();
+      if (phase_sums.seconds.size() < std::size_t(nth)) phase_sums.seconds.resize(std::size_t(nth), {});
+      for (int t = 0; t < nth; ++t) {
+        PhaseSlot& ps = phase[std::size_t(t)];
+        ps.seconds[std::size_t(PassPhase::Join)] += end - ps.end;
+        for (int k = 0; k < kPassPhases; ++k) phase_sums.seconds[std::size_t(t)][std::size_t(k)] += ps.seconds[std::size_t(k)];
+      }
+      ++phase_sums.passes;
     }
-    ++phase_sums.passes;
-  }
-  if (error) std::rethrow_exception(error);
-  if constexpr (!Bond && Fric) history.swap_springs();  // (the walk's springs: the history now)
-  pair_forces_current = record_pair_forces;
+    if (error) std::rethrow_exception(error);
+    if constexpr (!Bond && Fric) history.swap_springs();  // (the walk's springs: the history now)
+    pair_forces_current = record_pair_forces;
 
-  // Serial, in a fixed order: guards, breaks (in pair order), platen totals, escapes.
-  Worst w;
-  for (const auto& r : results) w.offer(r.worst.ratio, r.worst.pair);
-  max_overlap = w.ratio;
-  if (w.ratio > guards.max_overlap) {
-    std::ostringstream os;
-    os << "step " << step_count << ": overlap " << w.ratio << " of the smaller radius between particles "
-       << pairs.i[w.pair] << " and " << pairs.j[w.pair] << " exceeds the guard " << guards.max_overlap
-       << " (time step too large, loading too fast, or particles squeezed beyond the Hertz range)";
-    throw NumericalError(os.str());
-  }
-  if constexpr (Bond) {
-    std::vector<PendingBreak> all;
-    for (const auto& r : results) all.insert(all.end(), r.breaks.begin(), r.breaks.end());
-    std::sort(all.begin(), all.end(), [](const PendingBreak& a, const PendingBreak& b) { return a.pair < b.pair; });
-    for (const auto& b : all) {
-      const std::size_t k = b.pair;
-      const std::uint32_t i = pairs.i[k], j = pairs.j[k];
-      const Vec3 dx = Per ? domain.separation(p.x[i], p.x[j]) : Vec3(p.x[j] - p.x[i]);
-      const double d = std::sqrt(dx.squaredNorm());
-      breaks.push_back({i, j, step_count, b.mode, p.x[i] + dx * (p.r[i] / (p.r[i] + p.r[j]))});
-      history.break_bridge(k, d);
-    }
-  }
-  for (std::size_t s = 0; s < platens.size(); ++s) {
-    double worst = 0.0;
-    for (const auto& r : results) worst = std::max(worst, r.platen_worst[s]);
-    if (worst > guards.max_overlap) {
+    // Serial, in a fixed order: guards, breaks (in pair order), platen totals, escapes.
+    Worst w;
+    for (const auto& r : results) w.offer(r.worst.ratio, r.worst.pair);
+    max_overlap = w.ratio;
+    if (w.ratio > guards.max_overlap) {
       std::ostringstream os;
-      os << "step " << step_count << ": overlap " << worst << " of the radius between a particle and platen " << s
-         << " exceeds the guard " << guards.max_overlap;
+      os << "step " << step_count << ": overlap " << w.ratio << " of the smaller radius between particles "
+         << pairs.i[w.pair] << " and " << pairs.j[w.pair] << " exceeds the guard " << guards.max_overlap
+         << " (time step too large, loading too fast, or particles squeezed beyond the Hertz range)";
       throw NumericalError(os.str());
     }
-    const PlatenContacts& pc = platen_contacts[s];
-    Vec3 total = Vec3::Zero();
-    int cnt = 0;
-    // In particle order (threads own ascending ranges): deterministic sum, and serial work
-    // proportional to the contacts rather than to N.
-    for (const auto& r : results)
-      for (const std::uint32_t q : r.platen_touching[s]) { total -= pc.force[q]; ++cnt; }
-    platens[s].force = total;
-    platens[s].contacts = cnt;
+    if constexpr (Bond) {
+      std::vector<PendingBreak> all;
+      for (const auto& r : results) all.insert(all.end(), r.breaks.begin(), r.breaks.end());
+      std::sort(all.begin(), all.end(), [](const PendingBreak& a, const PendingBreak& b) { return a.pair < b.pair; });
+      for (const auto& b : all) {
+        const std::size_t k = b.pair;
+        const std::uint32_t i = pairs.i[k], j = pairs.j[k];
+        const Vec3 dx = Per ? domain.separation(p.x[i], p.x[j]) : Vec3(p.x[j] - p.x[i]);
+        const double d = std::sqrt(dx.squaredNorm());
+        breaks.push_back({i, j, step_count, b.mode, p.x[i] + dx * (p.r[i] / (p.r[i] + p.r[j]))});
+        history.break_bridge(k, d);
+      }
+    }
+    for (std::size_t s = 0; s < platens.size(); ++s) {
+      double worst = 0.0;
+      for (const auto& r : results) worst = std::max(worst, r.platen_worst[s]);
+      if (worst > guards.max_overlap) {
+        std::ostringstream os;
+        os << "step " << step_count << ": overlap " << worst << " of the radius between a particle and platen " << s
+           << " exceeds the guard " << guards.max_overlap;
+        throw NumericalError(os.str());
+      }
+      const PlatenContacts& pc = platen_contacts[s];
+      Vec3 total = Vec3::Zero();
+      int cnt = 0;
+      // In particle order (threads own ascending ranges): deterministic sum, and serial work
+      // proportional to the contacts rather than to N.
+      for (const auto& r : results)
+        for (const std::uint32_t q : r.platen_touching[s]) { total -= pc.force[q]; ++cnt; }
+      platens[s].force = total;
+      platens[s].contacts = cnt;
+    }
+    std::size_t first_bad = std::numeric_limits<std::size_t>::max();
+    int leaving = 0;
+    for (const auto& r : results) { first_bad = std::min(first_bad, r.first_bad); leaving += r.leaving; }
+    finish_particles(first_bad, leaving);
+    if (bound_next) {
+      // The bound for the next step (Impl::drift_bound_d2): |x' - x_b| <= |x - x_b| + dt |v'|,
+      // from this kick's drifts (0 after a rebuild: x_at_build is x) and the next kick's
+      // velocities (frozen particles stay put).
+      const double d2 = rebuilt ? 0.0 : *std::max_element(drift_max.begin(), drift_max.end());
+      if (free_kick && d2 > rebuild_limit)
+        throw std::logic_error("engine: step " + std::to_string(step_count) +
+                               " should have rebuilt the neighbour list: its drift bound was wrong");
+      double v2 = 0.0;
+      for (const auto& r : results) v2 = std::max(v2, r.v_next_max2);
+      const double bound = std::sqrt(d2) + dt * std::sqrt(v2);
+      drift_bound_d2 = bound * bound;
+      drift_bound_valid = std::isfinite(drift_bound_d2);
+    }
+    return rebuilt;
+  };
+
+  begin_pass();
+  if (!loop) {  // one pass (System::step, System::evaluate)
+    if (nth == 1) {
+      share(0);
+    } else {
+#pragma omp parallel num_threads(nth)
+      share(omp_get_thread_num());
+    }
+    return conclude();
   }
-  std::size_t first_bad = std::numeric_limits<std::size_t>::max();
-  int leaving = 0;
-  for (const auto& r : results) { first_bad = std::min(first_bad, r.first_bad); leaving += r.leaving; }
-  finish_particles(first_bad, leaving);
-  if (bound_next) {
-    // The bound for the next step (Impl::drift_bound_d2): |x' - x_b| <= |x - x_b| + dt |v'|,
-    // from this kick's drifts (0 after a rebuild: x_at_build is x) and the next kick's
-    // velocities (frozen particles stay put).
-    const double d2 = rebuilt ? 0.0 : *std::max_element(drift_max.begin(), drift_max.end());
-    if (free_kick && d2 > rebuild_limit)
-      throw std::logic_error("engine: step " + std::to_string(step_count) +
-                             " should have rebuilt the neighbour list: its drift bound was wrong");
-    double v2 = 0.0;
-    for (const auto& r : results) v2 = std::max(v2, r.v_next_max2);
-    const double bound = std::sqrt(d2) + dt * std::sqrt(v2);
-    drift_bound_d2 = bound * bound;
-    drift_bound_valid = std::isfinite(drift_bound_d2);
+  // A loop of steps (System::run_while): one parallel region for all of them. Between two
+  // steps thread 0 concludes the one, runs the caller's after_each, and plans the next,
+  // while the others wait at the barrier: one barrier instead of the region's fork and join
+  // (~5.5 us of a two-thread ~170 us step on 5000 particles, docs/BENCHMARKS.md issue 12
+  // session 20). The loop leaves the region when after_each says stop, or when the next step
+  // needs what a region cannot change under its threads (StepLoop::next).
+  const auto between = [&]() -> bool {
+    const bool r = conclude();
+    return loop->next(*this, nth, r) && kernel_bits() == bits && platens.size() == n_platens &&
+           time_phases == timing && (begin_pass(), true);
+  };
+  if (nth == 1) {  // (no region: see share)
+    do share(0);
+    while (between());
+    return false;
   }
-  return rebuilt;
+  std::exception_ptr loop_error;
+  bool more = true;
+#pragma omp parallel num_threads(nth)
+  {
+    const int tid = omp_get_thread_num();
+    for (;;) {
+      share(tid);
+      barrier.wait();  // (every share done: thread 0 reads their results)
+      if (tid == 0) {
+        try {
+          more = between();
+        } catch (...) {
+          loop_error = std::current_exception();
+          more = false;
+        }
+      }
+      barrier.wait();  // (the next step's plan, or the end, published)
+      if (!more) break;
+    }
+  }
+  if (loop_error) std::rethrow_exception(loop_error);
+  return false;
 }
 
 namespace {
 template <int Bits>
-bool dispatch(System::Impl& s, int bits, PassMode mode, int threads) {
+bool dispatch(System::Impl& s, int bits, PassMode mode, int threads, StepLoop* loop) {
   if constexpr (Bits >= 0) {
     if (bits == Bits)
-      return s.force_pass<bool(Bits & 1), bool(Bits & 2), bool(Bits & 4), bool(Bits & 8), bool(Bits & 16)>(mode, threads);
-    return dispatch<Bits - 1>(s, bits, mode, threads);
+      return s.force_pass<bool(Bits & 1), bool(Bits & 2), bool(Bits & 4), bool(Bits & 8), bool(Bits & 16)>(mode, threads,
+                                                                                                             loop);
+    return dispatch<Bits - 1>(s, bits, mode, threads, loop);
   }
   return false;
 }
 }  // namespace
 
-bool System::Impl::pass(PassMode mode, int threads) {
-  const int bits = int(physics.adhesion) | int(physics.friction) << 1 | int(physics.bonds) << 2 |
-                   int(physics.rotation) << 3 | int(domain.any_periodic()) << 4;
-  return dispatch<31>(*this, bits, mode, threads);
+int System::Impl::kernel_bits() const {
+  return int(physics.adhesion) | int(physics.friction) << 1 | int(physics.bonds) << 2 | int(physics.rotation) << 3 |
+         int(domain.any_periodic()) << 4;
+}
+
+bool System::Impl::pass(PassMode mode, int threads, StepLoop* loop) {
+  return dispatch<31>(*this, kernel_bits(), mode, threads, loop);
 }
 
 }  // namespace powdem::dem

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <vector>
 #include <omp.h>
 #include "pair_history.hpp"
@@ -141,6 +142,30 @@ struct PlatenContacts {
 
 enum class PassMode { Evaluate, Step };
 
+// The steps of System::run_while, run in one parallel region (forces.cpp, force_pass):
+// next() is called between two steps on thread 0 (the caller's thread), the other threads
+// waiting. It concludes a step for the thread tuner, runs the caller's after_each, and says
+// whether the next step may run in the same region: not if after_each says stop
+// (`stopped`), if the neighbour list must be built first, or if the tuner wants another
+// thread count, or after_each changed omp_set_num_threads (force_pass also leaves for a
+// change of kernel, platen count or phase timing).
+// run_while then starts the next region as step() would.
+struct StepLoop {
+  const std::function<bool()>& after_each;
+  int max_threads;
+  long long steps = 0;
+  bool stopped = false;
+  double step_start = 0.0;  // (steady clock seconds) the current step's start, for the tuner
+  // omp_get_max_threads() before the region, and what after_each set it to (0: unchanged).
+  // Inside the region omp_set_num_threads sets thread 0's own copy of the count, which the
+  // region's end would drop: run_while sets it again outside, as if after_each had run
+  // between two step() calls.
+  int omp_max = 0;
+  int omp_wanted = 0;
+  bool next(System::Impl& s, int threads, bool rebuilt);
+  static double now();
+};
+
 struct System::Impl {
   Particles particles;
   Domain domain;
@@ -160,6 +185,7 @@ struct System::Impl {
   bool record_pair_forces = true;   // set_record_pair_forces
   bool pair_forces_current = true;  // pairs.force_on_i holds the last pass's forces
   bool time_phases = false;         // set_phase_timing
+  bool in_after_each = false;       // inside run_while's after_each (no step, run or evaluate there)
   PhaseTimes phase_sums;
 
   std::vector<Platen> platens;
@@ -205,9 +231,11 @@ struct System::Impl {
   // forces.cpp: one parallel region. Step: first kick and drift, a neighbour rebuild if
   // needed, then (both modes) pair and platen forces, per-particle sums, guards, and for a
   // step the second kick. Returns whether it rebuilt the neighbour list.
-  bool pass(PassMode mode, int threads);
+  // With a StepLoop (steps only): steps in one region until loop->next() says otherwise.
+  bool pass(PassMode mode, int threads, StepLoop* loop = nullptr);
   template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
-  bool force_pass(PassMode mode, int threads);
+  bool force_pass(PassMode mode, int threads, StepLoop* loop);
+  int kernel_bits() const;  // the force_pass instance: adhesion, friction, bonds, rotation, periodic
   void partition_threads(int threads);
   void finish_particles(std::size_t first_bad, int leaving);  // system.cpp: escapes, guard errors
 };

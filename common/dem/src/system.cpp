@@ -115,8 +115,37 @@ std::size_t System::bond_touching_pairs(double gap_tol) {
   return count;
 }
 
+namespace {
+void check_not_in_after_each(const System::Impl& s, const char* what) {
+  if (s.in_after_each) throw std::logic_error(std::string(what) + " called from inside run_while's after_each");
+}
+}  // namespace
+
+double StepLoop::now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+bool StepLoop::next(System::Impl& s, int threads, bool rebuilt) {
+  s.tuner.record(threads, now() - step_start, rebuilt);
+  s.last_threads = threads;
+  ++steps;
+  s.in_after_each = true;  // (run_while clears it if after_each throws)
+  const bool go = after_each();
+  s.in_after_each = false;
+  if (const int m = omp_get_max_threads(); m != omp_max) omp_wanted = m;
+  if (!go) {
+    stopped = true;
+    return false;
+  }
+  if (omp_wanted != 0) return false;
+  if (s.need_build || !(s.dt > 0.0) || s.tuner.choose(max_threads) != threads) return false;
+  step_start = now();
+  return true;
+}
+
 void System::step() {
   auto& s = *impl_;
+  check_not_in_after_each(s, "step()");
   flush_denormals();
   if (!(s.dt > 0.0)) throw std::logic_error("time step not set");
   const int max_threads = engine_threads();
@@ -134,6 +163,40 @@ void System::step() {
   const bool rebuilt = s.pass(PassMode::Step, threads);
   s.tuner.record(threads, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), rebuilt);
   s.last_threads = threads;
+}
+
+long long System::run_while(const std::function<bool()>& after_each) {
+  auto& s = *impl_;
+  check_not_in_after_each(s, "run_while()");
+  long long steps = 0;
+  for (;;) {
+    flush_denormals();
+    if (!(s.dt > 0.0)) throw std::logic_error("time step not set");
+    const int max_threads = engine_threads();
+    if (s.need_build) {  // as in step()
+      s.build();
+      s.history_dt = 0.0;
+      s.pass(PassMode::Evaluate, max_threads);
+    }
+    s.history_dt = s.dt;
+    StepLoop loop{after_each, max_threads};
+    loop.omp_max = omp_get_max_threads();
+    const auto keep_omp_threads = [&] {
+      if (loop.omp_wanted != 0 && omp_get_max_threads() != loop.omp_wanted) omp_set_num_threads(loop.omp_wanted);
+    };
+    const int threads = s.tuner.choose(max_threads);
+    loop.step_start = StepLoop::now();
+    try {
+      s.pass(PassMode::Step, threads, &loop);
+    } catch (...) {
+      s.in_after_each = false;
+      keep_omp_threads();
+      throw;
+    }
+    keep_omp_threads();
+    steps += loop.steps;
+    if (loop.stopped) return steps;
+  }
 }
 
 namespace {
@@ -179,13 +242,16 @@ void System::Impl::finish_particles(std::size_t first_bad, int leaving) {
 
 void System::evaluate() {
   auto& s = *impl_;
+  check_not_in_after_each(s, "evaluate()");
   if (s.need_build) s.build();
   s.history_dt = s.dt;
   s.pass(PassMode::Evaluate, engine_threads());
 }
 
 void System::run(long long steps) {
-  for (long long k = 0; k < steps; ++k) step();
+  if (steps <= 0) return;
+  long long k = 0;
+  run_while([&] { return ++k < steps; });
 }
 
 const Particles& System::particles() const { return impl_->particles; }

@@ -212,10 +212,13 @@ CompactResult run_compaction(const CompactSpec& spec, const VolumeElement& ve, c
   // The packed volume element is what is long to redo (docs/COMPACTION.md, "Checkpoints").
   if (checkpoints && !resume) write_checkpoint();
   try {
-  while (true) {
+  // The steps in one System::run_while (one parallel region for all of them): the cell
+  // shrinks before each step, the curve and the rest after it.
+  const auto before_step = [&] {
     Lz *= shrink;
     sys.set_box(Vec3::Zero(), Vec3(Lx, Ly, Lz));
-    sys.step();
+  };
+  const auto after_step = [&]() -> bool {
     recorder.watch(sys);
     if (sys.step_count() % every == 0) sample_stress();
     density = rho0 * Lz0 / Lz;
@@ -229,14 +232,18 @@ CompactResult run_compaction(const CompactSpec& spec, const VolumeElement& ve, c
     if (density >= next_point || density >= rho_f) {
       record(density);
       next_point += d_rho;
-      if (density >= rho_f) break;
+      if (density >= rho_f) return false;
       if (spec.compact.final_pressure > 0.0 && out.curve.back().stress_axial >= spec.compact.final_pressure) {
         out.reached_pressure = true;
-        break;
+        return false;
       }
     }
     if (checkpoints && observer.want_checkpoint()) write_checkpoint();
-  }
+    before_step();
+    return true;
+  };
+  before_step();
+  sys.run_while(after_step);
   } catch (const dem::NumericalError& e) {
     // A guard after some curve ends the compaction there with its curve (the densities
     // reached were reached quasi-statically; docs/COMPACTION.md, "Numerical guards"); a

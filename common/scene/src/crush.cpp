@@ -194,17 +194,19 @@ CrushResult run_crush(const CrushSpec& spec, const Preparation& prepared, const 
   const bool checkpoints = observer.want_checkpoint && observer.checkpoint;
 
   try {
-    while (load.strain() < spec.crush.strain_max) {
-      const double speed = load.closing_speed();
+    // The steps in one System::run_while (one parallel region for all of them): the
+    // platens' speeds are set before each step, the curve and the rest after it.
+    double speed = 0.0;
+    bool in_step = false;  // a step under way: its strain counts if a guard fires in it
+    const auto before_step = [&] {
+      speed = load.closing_speed();
       const double v = 0.5 * speed;
       sys.set_platen_velocity(0, Vec3(0, 0, v));
       sys.set_platen_velocity(1, Vec3(0, 0, -v));
-      try {
-        sys.step();
-      } catch (const dem::NumericalError&) {
-        load.advance(speed);  // the strain of the step at which the guard fired
-        throw;
-      }
+      in_step = true;
+    };
+    const auto after_step = [&]() -> bool {
+      in_step = false;
       const double forces[2] = {sys.platens()[1].force.z(), sys.platens()[0].force.z()};
       recorder.sample(sys, forces);
       load.advance(speed);
@@ -216,17 +218,30 @@ CrushResult run_crush(const CrushSpec& spec, const Preparation& prepared, const 
       }
       for (; L.next_snapshot < snaps.size() && strain >= snaps[L.next_snapshot]; ++L.next_snapshot)
         if (observer.snapshot) observer.snapshot(snaps[L.next_snapshot], sys);
+      bool stop = false;
       if (strain >= L.next_point) {
         out.curve.push_back(crush_point(recorder.close(sys, strain), area));
         L.next_point += d_strain;
-        if (L.watch.certain_after(strain, out.curve.back().stress) && cnum.stop_at_strength) break;
+        stop = L.watch.certain_after(strain, out.curve.back().stress) && cnum.stop_at_strength;
       }
-      if (checkpoints && observer.want_checkpoint()) {
+      if (!stop && checkpoints && observer.want_checkpoint()) {
         L.curve = out.curve;
         L.prep_seconds = out.prep_seconds;
         observer.checkpoint(save_crush(prepared, L, sys, L.wall_before + seconds_since(t0)),
                             {strain, spec.crush.strain_max, sys.step_count()});
         L.curve.clear();
+      }
+      if (stop || !(load.strain() < spec.crush.strain_max)) return false;
+      before_step();
+      return true;
+    };
+    if (load.strain() < spec.crush.strain_max) {
+      before_step();
+      try {
+        sys.run_while(after_step);
+      } catch (const dem::NumericalError&) {
+        if (in_step) load.advance(speed);  // the strain of the step at which the guard fired
+        throw;
       }
     }
   } catch (const dem::NumericalError& e) {

@@ -113,8 +113,12 @@ Packing make_packing(const PackingSpec& spec, const PackingProgress& progress) {
   enum class Phase { Compress, Expand, Hold } phase = Phase::Compress;
   long long held = 0;
   double p = 0.0;
-  for (long long step = 0; step < 2'000'000 && held < 1000; ++step) {
-    const double fraction = Vs / (L * L * L);
+  // The steps in one System::run_while (one parallel region for all of them): the cell's
+  // size is set before each step, the phase decided after it.
+  long long step = 0;
+  double fraction = 0.0;
+  const auto before_step = [&] {
+    fraction = Vs / (L * L * L);
     double rate = 0.0;
     if (phase == Phase::Compress) rate = fraction < phi_switch ? rate_fast : rate_slow;
     else if (phase == Phase::Expand) rate = -rate_slow;
@@ -123,17 +127,25 @@ Packing make_packing(const PackingSpec& spec, const PackingProgress& progress) {
       L *= 1.0 - rate * dt;
       sys.set_box(Vec3::Zero(), Vec3::Constant(L));
     }
-    sys.step();
+  };
+  const auto after_step = [&]() -> bool {
     if (progress && step % 5000 == 0) progress(fraction, step);
-    if (phase == Phase::Hold || fraction < phi_switch || step % 10 != 0) continue;
-    p = sys.virial_stress(L * L * L).trace() / 3.0;
-    if (phase == Phase::Compress && p >= p_target) {
-      const auto e = sys.energies();  // a static network, not a colliding gas
-      if (e.kinetic < 0.01 * e.elastic) phase = Phase::Expand;
-    } else if (phase == Phase::Expand && p <= p_target) {
-      phase = Phase::Hold;
+    if (!(phase == Phase::Hold || fraction < phi_switch || step % 10 != 0)) {
+      p = sys.virial_stress(L * L * L).trace() / 3.0;
+      if (phase == Phase::Compress && p >= p_target) {
+        const auto e = sys.energies();  // a static network, not a colliding gas
+        if (e.kinetic < 0.01 * e.elastic) phase = Phase::Expand;
+      } else if (phase == Phase::Expand && p <= p_target) {
+        phase = Phase::Hold;
+      }
     }
-  }
+    ++step;
+    if (!(step < 2'000'000 && held < 1000)) return false;
+    before_step();
+    return true;
+  };
+  before_step();
+  sys.run_while(after_step);
 
   Packing out;
   out.L = L;

@@ -151,7 +151,18 @@ class System {
   // velocities times the time step, so prescribed kinematics can drive the contacts.
   void evaluate();
   void step();
-  void run(long long steps);
+  // Steps, calling after_each() after each one, until it returns false; returns the steps
+  // taken. The same trajectory as step() in a loop, bit for bit, but the steps share one
+  // OpenMP region (forces.cpp): the other threads wait at a barrier while after_each runs on
+  // the calling thread, which saves the region's fork and join each step (~3 % of a
+  // two-thread step on 5000 particles, docs/BENCHMARKS.md). after_each may read anything and
+  // call any setter (a change the region cannot follow, e.g. a rebuild, a new thread count
+  // or physics, ends the region and the next step starts a new one), but must not call
+  // step(), run(), run_while() or evaluate() (std::logic_error). Its exceptions, and the
+  // engine's (NumericalError), reach the caller; the step they end is counted in
+  // step_count().
+  long long run_while(const std::function<bool()>& after_each);
+  void run(long long steps);  // run_while for `steps` steps
 
   // Read-only: the engine keeps derived state per particle (inverse masses, the positions
   // at the last neighbour build, frozen flags), so changes go through the setters below.
