@@ -562,19 +562,6 @@ template <class Add>
   }
 }
 
-// Whether any of n flags (bytes 0 or 1) is set: eight at a time.
-[[gnu::always_inline]] inline bool any_set(const std::uint8_t* flags, std::size_t n) {
-  std::uint64_t any = 0;
-  std::size_t e = 0;
-  for (; e + 8 <= n; e += 8) {
-    std::uint64_t w;
-    std::memcpy(&w, flags + e, 8);
-    any |= w;
-  }
-  for (; e < n; ++e) any |= flags[e];
-  return any != 0;
-}
-
 // The walk without bonds, batched: the owned pairs in chunks of kChunk, from the last
 // down. In each chunk a scalar pass finds the pairs in contact (and clears the others); a
 // loop over those contacts computes their forces, which the compiler vectorises (two
@@ -585,7 +572,7 @@ template <class Add>
 // The vectoriser needs: no `omp simd` (it privatises Eigen temporaries into arrays and
 // gives up), gathers through double pointers (not through Vec3 references), 64-bit
 // indices, and -fno-trapping-math (to if-convert the laws' branches).
-template <bool Rot, bool Fric, bool AnyBoundary, class Kernel>
+template <bool Rot, bool Fric, bool Boundary, class Kernel>
 [[gnu::always_inline]] inline void walk_batched(const Kernel& compute, std::size_t kb, std::size_t ke,
                                                 const std::uint8_t* is_boundary, ThreadResults& my,
                                                 const PairSlots& out) {
@@ -612,14 +599,10 @@ template <bool Rot, bool Fric, bool AnyBoundary, class Kernel>
   // the two segments added in that order through it, without merge_descending's compare
   // per contact (a branch on the data; two threads -1.1M instructions in 200 steps of the
   // agglomerate, docs/BENCHMARKS.md)
-  alignas(64) std::uint8_t order[AnyBoundary ? kChunk : 1];
+  alignas(64) std::uint8_t order[Boundary ? kChunk : 1];
   RunSums<Rot> run{out};
-  // One chunk [k0, k1), compiled twice in a range with boundary pairs: with their tests for
-  // the chunks that have some, without for the others (their order array, tests and
-  // second segment cost thread 0 ~75k instructions a step on the agglomerate, ~3 % of its
-  // walk, docs/BENCHMARKS.md issue 12 session 20).
-  const auto chunk = [&](const std::size_t k0, const std::size_t k1, auto with_boundary) __attribute__((always_inline)) {
-    constexpr bool Boundary = decltype(with_boundary)::value;
+  for (std::size_t k1 = ke; k1 > kb;) {
+    const std::size_t k0 = k1 - std::min(kChunk, k1 - kb);
     int nc = 0, nb = 0, no = 0;
     // One pair staged, compiled once for the pairs within the range and once for the
     // boundary pairs, behind a branch: the selects of a single body (j's arrays or its
@@ -705,11 +688,6 @@ template <bool Rot, bool Fric, bool AnyBoundary, class Kernel>
     } else {
       for (int m = 0; m < nc; ++m) add(m, false);
     }
-  };
-  for (std::size_t k1 = ke; k1 > kb;) {
-    const std::size_t k0 = k1 - std::min(kChunk, k1 - kb);
-    if (AnyBoundary && any_set(is_boundary + k0, k1 - k0)) chunk(k0, k1, std::true_type{});
-    else chunk(k0, k1, std::false_type{});
     k1 = k0;
   }
   run.end();
