@@ -1446,10 +1446,11 @@ bool System::Impl::force_pass(PassMode mode, int nth, StepLoop* loop) {
   }
   // A loop of steps (System::run_while): one parallel region for all of them. Between two
   // steps thread 0 concludes the one, runs the caller's after_each, and plans the next,
-  // while the others wait at the barrier: one barrier instead of the region's fork and join
-  // (~5.5 us of a two-thread ~170 us step on 5000 particles, docs/BENCHMARKS.md issue 12
-  // session 20). The loop leaves the region when after_each says stop, or when the next step
-  // needs what a region cannot change under its threads (StepLoop::next).
+  // while the others wait at the barrier: two of our barriers instead of the region's fork
+  // and join (~5.5 us of a two-thread ~170 us step on 5000 particles; two threads +2-4 % on
+  // 5000 particles, +16 % on 500, docs/BENCHMARKS.md issue 12 session 20). The loop leaves
+  // the region when after_each says stop, or when the next step needs what a region cannot
+  // change under its threads (StepLoop::next). (Returns false: run_while reads no rebuild.)
   const auto between = [&]() -> bool {
     const bool r = conclude();
     return loop->next(*this, nth, r) && kernel_bits() == bits && platens.size() == n_platens &&

@@ -1,6 +1,6 @@
 #pragma once
-// The engine's own synchronisation inside its one parallel region per step, and the
-// choice of the thread count.
+// The engine's own synchronisation inside its parallel region (one per step(), or one for
+// all the steps of a run_while), and the choice of the thread count.
 //
 // SpinBarrier: the wait policy is set here, by the program, not by OMP_WAIT_POLICY or
 // GOMP_SPINCOUNT (libgomp reads those once, before main): a thread that arrives early
