@@ -199,7 +199,10 @@ TEST(Security, WorkerWithWrongKeyIsNeverGivenWork) {
   std::atomic<bool> stop{false};
   std::atomic<int> done{0};
   std::thread worker(serve, co.endpoint, "trusted", std::ref(stop), std::ref(done), &good, server_pub);
-  for (int i = 0; i < 100 && done < 3; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  // (up to 20 s: it takes well under a second alone, and the suite runs two tests at a
+  // time beside simulations; this test failed once in a full `ctest -j2`, not again in 8
+  // repeats and 3 full runs, its output lost)
+  for (int i = 0; i < 400 && done < 3; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
   stop = true;
   worker.join();
   EXPECT_EQ(done, 3);
