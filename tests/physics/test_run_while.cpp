@@ -87,7 +87,9 @@ void expect_same(const State& a, const State& b, const std::string& what, bool s
   EXPECT_EQ(a.steps, b.steps) << what;
   EXPECT_EQ(a.rebuilds, b.rebuilds) << what;
   EXPECT_EQ(a.breaks, b.breaks) << what;
-  if (same_threads) EXPECT_EQ(a.threads, b.threads) << what;
+  if (same_threads) {
+    EXPECT_EQ(a.threads, b.threads) << what;
+  }
 }
 
 TEST(RunWhile, SameBitsAsStepInALoopOnOneAndTwoThreads) {

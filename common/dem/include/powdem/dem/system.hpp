@@ -156,8 +156,9 @@ class System {
   // OpenMP region (forces.cpp): the other threads wait at a barrier while after_each runs on
   // the calling thread, which saves the region's fork and join each step (~3 % of a
   // two-thread step on 5000 particles, docs/BENCHMARKS.md). after_each may read anything and
-  // call any setter (a change the region cannot follow, e.g. a rebuild, a new thread count
-  // or physics, ends the region and the next step starts a new one), but must not call
+  // call any setter (a change the region cannot follow, e.g. a neighbour build a setter
+  // asks for, a new thread count or platen count, ends the region and the next step starts
+  // a new one), but must not call
   // step(), run(), run_while() or evaluate() (std::logic_error). Its exceptions, and the
   // engine's (NumericalError), reach the caller; the step they end is counted in
   // step_count().
