@@ -28,7 +28,6 @@
 // docs/BENCHMARKS.md).
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -100,9 +99,7 @@ inline void stream_fence() {
 struct PhaseClock {
   std::array<double, kPassPhases>* sums = nullptr;
   double t = 0.0;
-  static double now() {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-  }
+  static double now() { return steady_seconds(); }
   void lap(PassPhase phase) {
     if (!sums) return;
     const double n = now();
@@ -1103,7 +1100,6 @@ bool System::Impl::force_pass(PassMode mode, int nth, StepLoop* loop) {
   SpinBarrier barrier(nth);
   const ContactModel& c = model;
   Particles& p = particles;
-  const int bits = kernel_bits();
   const std::size_t n_platens = platens.size();
   const bool timing = time_phases;
   std::vector<PhaseSlot> phase(timing ? std::size_t(nth) : 0);
@@ -1117,7 +1113,10 @@ bool System::Impl::force_pass(PassMode mode, int nth, StepLoop* loop) {
   DoneFlag* kicked = nullptr;
   DoneFlag* drifted = nullptr;
   double rebuild_limit = 0.0;
-  bool stale_partition = false, free_kick = false, speculate = false, bound_next = false, rebuilt = false;
+  bool stale_partition = false, free_kick = false, speculate = false, rebuilt = false;
+  // With bonds, each two-thread step bounds the next one's drifts (drift_bound_d2): the
+  // finish takes the largest velocity the next kick gives, the end of the pass the bound.
+  const bool bound_next = Bond && stepping && nth > 1;
   std::exception_ptr error;
   double h_dt = 0.0, pass_start = 0.0;
   KernelIsa isa = KernelIsa::Generic;
@@ -1155,9 +1154,6 @@ bool System::Impl::force_pass(PassMode mode, int nth, StepLoop* loop) {
     error = nullptr;
     h_dt = history_dt;
     isa = kernel_isa();
-    // With bonds, each two-thread step bounds the next one's drifts (drift_bound_d2): the
-    // finish takes the largest velocity the next kick gives, the end of the pass the bound.
-    bound_next = Bond && stepping && nth > 1;
     finish.emplace(ParticleFinish{p, platens, platen_contacts, frozen, domain, c.platen_normal, c.platen_tangential,
                                   physics.friction && c.platen_friction, c.damping, h_dt, 0.5 * dt,
                                   stepping, guards.check_domain, guards.freeze_escaped, bound_next,
@@ -1453,8 +1449,7 @@ bool System::Impl::force_pass(PassMode mode, int nth, StepLoop* loop) {
   // change under its threads (StepLoop::next). (Returns false: run_while reads no rebuild.)
   const auto between = [&]() -> bool {
     const bool r = conclude();
-    return loop->next(*this, nth, r) && kernel_bits() == bits && platens.size() == n_platens &&
-           time_phases == timing && (begin_pass(), true);
+    return loop->next(*this, nth, r) && platens.size() == n_platens && time_phases == timing && (begin_pass(), true);
   };
   if (nth == 1) {  // (no region: see share)
     do share(0);
@@ -1498,13 +1493,10 @@ bool dispatch(System::Impl& s, int bits, PassMode mode, int threads, StepLoop* l
 }
 }  // namespace
 
-int System::Impl::kernel_bits() const {
-  return int(physics.adhesion) | int(physics.friction) << 1 | int(physics.bonds) << 2 | int(physics.rotation) << 3 |
-         int(domain.any_periodic()) << 4;
-}
-
 bool System::Impl::pass(PassMode mode, int threads, StepLoop* loop) {
-  return dispatch<31>(*this, kernel_bits(), mode, threads, loop);
+  const int bits = int(physics.adhesion) | int(physics.friction) << 1 | int(physics.bonds) << 2 |
+                   int(physics.rotation) << 3 | int(domain.any_periodic()) << 4;
+  return dispatch<31>(*this, bits, mode, threads, loop);
 }
 
 }  // namespace powdem::dem

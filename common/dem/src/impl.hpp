@@ -2,6 +2,7 @@
 // Private state of System, shared by the engine's translation units.
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <vector>
@@ -148,7 +149,8 @@ enum class PassMode { Evaluate, Step };
 // whether the next step may run in the same region: not if after_each says stop
 // (`stopped`), if the neighbour list must be built first, or if the tuner wants another
 // thread count, or after_each changed omp_set_num_threads (force_pass also leaves for a
-// change of kernel, platen count or phase timing).
+// change of platen count or phase timing; the kernel cannot change: a System's physics and
+// periodic axes are fixed).
 // run_while then starts the next region as step() would.
 struct StepLoop {
   const std::function<bool()>& after_each;
@@ -163,8 +165,12 @@ struct StepLoop {
   int omp_max = 0;
   int omp_wanted = 0;
   bool next(System::Impl& s, int threads, bool rebuilt);
-  static double now();
 };
+
+// Steady-clock seconds: the step times the tuner is given, the phase timer's laps.
+inline double steady_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 
 struct System::Impl {
   Particles particles;
@@ -235,9 +241,12 @@ struct System::Impl {
   bool pass(PassMode mode, int threads, StepLoop* loop = nullptr);
   template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
   bool force_pass(PassMode mode, int threads, StepLoop* loop);
-  int kernel_bits() const;  // the force_pass instance: adhesion, friction, bonds, rotation, periodic
   void partition_threads(int threads);
   void finish_particles(std::size_t first_bad, int leaving);  // system.cpp: escapes, guard errors
+  // system.cpp: what step() and run_while do before a step that may start a region: the
+  // time step checked, the list built and the forces evaluated if needed. Returns the
+  // threads the engine may use (engine_threads).
+  int prepare_steps();
 };
 
 }  // namespace powdem::dem

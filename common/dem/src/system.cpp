@@ -1,7 +1,6 @@
 // Velocity Verlet (kick-drift-kick) for translation and rotation of spheres, the numerical
 // guards, and the System's observers.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -121,12 +120,8 @@ void check_not_in_after_each(const System::Impl& s, const char* what) {
 }
 }  // namespace
 
-double StepLoop::now() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
 bool StepLoop::next(System::Impl& s, int threads, bool rebuilt) {
-  s.tuner.record(threads, now() - step_start, rebuilt);
+  s.tuner.record(threads, steady_seconds() - step_start, rebuilt);
   s.last_threads = threads;
   ++steps;
   s.in_after_each = true;  // (run_while clears it if after_each throws)
@@ -138,30 +133,35 @@ bool StepLoop::next(System::Impl& s, int threads, bool rebuilt) {
     return false;
   }
   if (omp_wanted != 0) return false;
-  if (s.need_build || !(s.dt > 0.0) || s.tuner.choose(max_threads) != threads) return false;
-  step_start = now();
+  if (s.need_build || s.tuner.choose(max_threads) != threads) return false;
+  step_start = steady_seconds();
   return true;
+}
+
+int System::Impl::prepare_steps() {
+  flush_denormals();
+  if (!(dt > 0.0)) throw std::logic_error("time step not set");
+  const int max_threads = engine_threads();
+  if (need_build) {  // forces at the initial state; histories do not advance
+    build();
+    history_dt = 0.0;
+    pass(PassMode::Evaluate, max_threads);
+  }
+  history_dt = dt;
+  return max_threads;
 }
 
 void System::step() {
   auto& s = *impl_;
   check_not_in_after_each(s, "step()");
-  flush_denormals();
-  if (!(s.dt > 0.0)) throw std::logic_error("time step not set");
-  const int max_threads = engine_threads();
-  if (s.need_build) {  // forces at the initial state; histories do not advance
-    s.build();
-    s.history_dt = 0.0;
-    s.pass(PassMode::Evaluate, max_threads);
-  }
-  s.history_dt = s.dt;
+  const int max_threads = s.prepare_steps();
   // One parallel region: first kick, drift, rebuild if needed, forces, second kick. The
   // thread count may be below the allowed maximum when that is measured faster (results
   // are bitwise the same for every count; threads.hpp).
   const int threads = s.tuner.choose(max_threads);
-  const auto t0 = std::chrono::steady_clock::now();
+  const double t0 = steady_seconds();
   const bool rebuilt = s.pass(PassMode::Step, threads);
-  s.tuner.record(threads, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), rebuilt);
+  s.tuner.record(threads, steady_seconds() - t0, rebuilt);
   s.last_threads = threads;
 }
 
@@ -170,22 +170,14 @@ long long System::run_while(const std::function<bool()>& after_each) {
   check_not_in_after_each(s, "run_while()");
   long long steps = 0;
   for (;;) {
-    flush_denormals();
-    if (!(s.dt > 0.0)) throw std::logic_error("time step not set");
-    const int max_threads = engine_threads();
-    if (s.need_build) {  // as in step()
-      s.build();
-      s.history_dt = 0.0;
-      s.pass(PassMode::Evaluate, max_threads);
-    }
-    s.history_dt = s.dt;
+    const int max_threads = s.prepare_steps();
     StepLoop loop{after_each, max_threads};
     loop.omp_max = omp_get_max_threads();
     const auto keep_omp_threads = [&] {
       if (loop.omp_wanted != 0 && omp_get_max_threads() != loop.omp_wanted) omp_set_num_threads(loop.omp_wanted);
     };
     const int threads = s.tuner.choose(max_threads);
-    loop.step_start = StepLoop::now();
+    loop.step_start = steady_seconds();
     try {
       s.pass(PassMode::Step, threads, &loop);
     } catch (...) {
