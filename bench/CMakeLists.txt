@@ -26,3 +26,8 @@ add_executable(powdem-core-latency core_latency.cpp)
 target_link_libraries(powdem-core-latency PRIVATE CLI11::CLI11 Threads::Threads OpenMP::OpenMP_CXX powdem_options powdem_warnings)
 # (the engine's wait policy, common/dem/src/threads.hpp: --waits)
 target_include_directories(powdem-core-latency PRIVATE ${PROJECT_SOURCE_DIR}/common/dem/src)
+
+# The time the host takes from each CPU, and the two-thread ceiling it leaves (issue 12).
+add_executable(powdem-host-gaps host_gaps.cpp)
+target_link_libraries(powdem-host-gaps PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json Threads::Threads powdem_options
+  powdem_warnings)
