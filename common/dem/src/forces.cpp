@@ -153,7 +153,46 @@ constexpr double kSpeedBand = 0.0;
 // or bridge costs ~16-24x a pair out of contact): balancing by pair count alone left one
 // of two threads 12 % more work on the agglomerate. Any partition gives bitwise the same
 // results (every particle sums in descending pair order), so this is a speed choice only.
-void System::Impl::partition_threads(int threads) {
+void System::Impl::prepare_partition_work(int threads) {
+  reserve_room(partition_work.work, particles.size());
+  partition_work.work.resize(particles.size());
+  partition_work.part.assign(std::size_t(threads), 0.0);
+}
+
+// The work of the particles thread tid of `threads` owns in the partition now ending (or,
+// with no such partition, of an equal share by index), from the geometry (the touching
+// flags are reset at a rebuild).
+void System::Impl::estimate_partition_work(int tid, int threads) {
+  const ThreadPartition& tp = partition;
+  const std::size_t N = particles.size();
+  const bool old = tp.threads == threads && tp.particle_begin.size() == std::size_t(threads) + 1 &&
+                   tp.particle_begin[std::size_t(threads)] == N;
+  const std::size_t b = old ? tp.particle_begin[std::size_t(tid)] : N * std::size_t(tid) / std::size_t(threads);
+  const std::size_t e = old ? tp.particle_begin[std::size_t(tid) + 1] : N * std::size_t(tid + 1) / std::size_t(threads);
+  const std::size_t kb = std::size_t(std::lower_bound(pairs.i.begin(), pairs.i.end(), std::uint32_t(b)) - pairs.i.begin());
+  const std::size_t ke = std::size_t(std::lower_bound(pairs.i.begin(), pairs.i.end(), std::uint32_t(e)) - pairs.i.begin());
+  double* const work = partition_work.work.data();
+  for (std::size_t q = b; q < e; ++q) work[q] = kParticleCost;
+  const bool per = domain.any_periodic();
+  double total = double(e - b) * kParticleCost;
+  for (std::size_t k = kb; k < ke; ++k) {
+    const std::uint32_t i = pairs.i[k], j = pairs.j[k];
+    const BridgeState st = physics.bonds ? history.bridge[k] : BridgeState::None;
+    double c = kBridgeCost;
+    if (st != BridgeState::Intact) {
+      const Vec3& xi = particles.x[i];
+      const Vec3& xj = particles.x[j];
+      const Vec3 dx = per ? domain.separation(xi, xj) : Vec3(xj - xi);
+      const double rs = particles.r[i] + particles.r[j];
+      c = dx.squaredNorm() < rs * rs ? kContactCost : kFarPairCost;
+    }
+    work[i] += c;
+    total += c;
+  }
+  partition_work.part[std::size_t(tid)] = total;
+}
+
+void System::Impl::partition_threads(int threads, bool estimated) {
   ThreadPartition& tp = partition;
   const std::size_t N = particles.size(), np = pairs.size();
   // Each thread's speed, from the partition now ending (ThreadPartition::busy): its range's
@@ -172,34 +211,26 @@ void System::Impl::partition_threads(int threads) {
   tp.particle_begin[std::size_t(threads)] = std::uint32_t(N);
   tp.pair_begin[std::size_t(threads)] = np;
   // f(k) for each boundary pair of the current cuts (j beyond its i's range), ascending.
+  // (the last range has none: its pairs, whose lines are in its thread's cache, not read)
   const auto for_each_boundary_pair = [&](auto&& f) {
     std::size_t t = 0;
-    for (std::size_t k = 0; k < np; ++k) {
+    const std::size_t end = std::size_t(
+        std::lower_bound(pairs.i.begin(), pairs.i.end(), tp.particle_begin[std::size_t(threads) - 1]) - pairs.i.begin());
+    for (std::size_t k = 0; k < end; ++k) {
       while (pairs.i[k] >= tp.particle_begin[t + 1]) ++t;
       if (pairs.j[k] >= tp.particle_begin[t + 1]) f(k);
     }
   };
 
   if (threads > 1) {
-    // Work per particle: its own cost and that of the pairs it is i of (the list is sorted by
-    // i), from the geometry (touching flags are reset at a rebuild).
-    std::vector<double> work(N, kParticleCost);
-    const bool per = domain.any_periodic();
-    double total = double(N) * kParticleCost;
-    for (std::size_t k = 0; k < np; ++k) {
-      const std::uint32_t i = pairs.i[k], j = pairs.j[k];
-      const BridgeState st = physics.bonds ? history.bridge[k] : BridgeState::None;
-      double c = kBridgeCost;
-      if (st != BridgeState::Intact) {
-        const Vec3& xi = particles.x[i];
-        const Vec3& xj = particles.x[j];
-        const Vec3 dx = per ? domain.separation(xi, xj) : Vec3(xj - xi);
-        const double rs = particles.r[i] + particles.r[j];
-        c = dx.squaredNorm() < rs * rs ? kContactCost : kFarPairCost;
-      }
-      work[i] += c;
-      total += c;
+    // Work per particle (estimate_partition_work): by the region's threads, or here.
+    if (!estimated) {
+      prepare_partition_work(1);
+      estimate_partition_work(0, 1);
     }
+    std::vector<double>& work = partition_work.work;
+    double total = 0.0;
+    for (const double part : partition_work.part) total += part;
     // Cut t where the running work first reaches the shares of the ranges before t.
     const auto cut = [&] { cut_by_work(work, total, share, tp.particle_begin); };
     cut();
@@ -226,6 +257,7 @@ void System::Impl::partition_threads(int threads) {
     tp.pair_begin[std::size_t(t)] = std::size_t(
         std::lower_bound(pairs.i.begin(), pairs.i.end(), tp.particle_begin[std::size_t(t)]) - pairs.i.begin());
 
+  reserve_room(tp.is_boundary, np);  // (the list grows a little at each build: no new pages each time)
   tp.is_boundary.assign(np, 0);
   std::vector<std::uint32_t> boundary;
   for_each_boundary_pair([&](std::size_t k) {
@@ -252,6 +284,7 @@ void System::Impl::partition_threads(int threads) {
     ++tp.slot_begin[writer_of[e] + 1];
   }
   for (int t = 0; t < threads; ++t) tp.slot_begin[std::size_t(t) + 1] += tp.slot_begin[std::size_t(t)];
+  reserve_room(tp.slot, np);
   tp.slot.assign(np, 0);
   tp.in_slot.resize(nb);
   {
@@ -292,6 +325,7 @@ void System::Impl::partition_threads(int threads) {
     c.v.assign(n, Vec3::Zero());
     c.w.assign(n, Vec3::Zero());
   }
+  reserve_room(tp.ghost_of, np);
   tp.ghost_of.assign(np, 0);
   {
     std::vector<std::uint32_t> ghost(N, 0);
@@ -1215,7 +1249,17 @@ bool System::Impl::force_pass(PassMode mode, int nth, StepLoop* loop) {
           build_end();
           if constexpr (!Bond && Fric) history.size_springs_out();
         }
-        partition_threads(nth);
+        if (nth > 1) prepare_partition_work(nth);
+      } catch (...) { error = std::current_exception(); }
+    }
+    if (nth > 1) {  // (the cut's work estimated by every thread, for the particles it owned)
+      barrier.wait();
+      if (!error) estimate_partition_work(tid, nth);
+      barrier.wait();
+    }
+    if (tid == 0 && !error) {
+      try {
+        partition_threads(nth, nth > 1);
       } catch (...) { error = std::current_exception(); }
     }
     barrier.wait();

@@ -241,7 +241,20 @@ struct System::Impl {
   bool pass(PassMode mode, int threads, StepLoop* loop = nullptr);
   template <bool Adh, bool Fric, bool Bond, bool Rot, bool Per>
   bool force_pass(PassMode mode, int threads, StepLoop* loop);
-  void partition_threads(int threads);
+  // The cut's estimate of the work (forces.cpp, partition_threads): per particle, its own
+  // cost and that of the pairs it is i of, into `work`, and each range's total into
+  // part[tid]. In a region each thread estimates the particles it owned until now, whose
+  // data is in its cache: done by one thread for all, at a two-thread rebuild or
+  // repartition, reading the other half's lines took 180-500 us of serial time (issue 12
+  // session 21, docs/BENCHMARKS.md).
+  struct PartitionWork {
+    std::vector<double> work, part;
+  } partition_work;
+  void prepare_partition_work(int threads);
+  void estimate_partition_work(int tid, int threads);
+  // estimated: take partition_work (every thread's estimate_partition_work done since
+  // prepare_partition_work), else estimate here.
+  void partition_threads(int threads, bool estimated = false);
   void finish_particles(std::size_t first_bad, int leaving);  // system.cpp: escapes, guard errors
   // system.cpp: what step() and run_while do before a step that may start a region: the
   // time step checked, the list built and the forces evaluated if needed. Returns the
