@@ -22,18 +22,13 @@
 #include <vector>
 #include <CLI/CLI.hpp>
 #include "threads.hpp"  // (the engine's wait policy, not a copy of it)
+#include "pinned.hpp"
 
 namespace {
 alignas(64) std::atomic<long> ball{0};
 
-bool pin(int cpu) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  return pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
-}
-
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+using powdem::bench::now;
+using powdem::bench::pin;
 
 // The engine's spin (a flag that never changes during it: kSpins pauses) and the wake-up of
 // a sleeping waiter, median and 90th percentile of `rounds` each.

@@ -26,17 +26,12 @@
 #include <sched.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#include "pinned.hpp"
 
 namespace {
 
-bool pin(int cpu) {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  CPU_SET(cpu, &set);
-  return pthread_setaffinity_np(pthread_self(), sizeof set, &set) == 0;
-}
-
-double now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
+using powdem::bench::now;
+using powdem::bench::pin;
 
 struct Gap {
   double start, length;  // s, from the recording's start
