@@ -46,9 +46,8 @@ struct Recording {
   }
 };
 
-// The calling thread on `cpu` for `seconds` from `t0`: the clock read in a loop.
-Recording record(int cpu, double t0, double seconds, double threshold, bool& pinned) {
-  if (!pin(cpu)) pinned = false;
+// The calling thread (pinned to its CPU) for `seconds` from `t0`: the clock read in a loop.
+Recording record(double t0, double seconds, double threshold) {
   Recording r;
   r.gaps.reserve(1 << 16);
   double prev = now();
@@ -167,11 +166,14 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "print one JSON object");
   CLI11_PARSE(app, argc, argv);
   const double threshold = threshold_us * 1e-6;
-  bool pinned = true;
+  std::atomic<bool> pinned{true};  // (written by the recording threads)
   std::vector<Recording> alone;
   for (int c : cpus) {
     Recording r;
-    std::thread t([&] { r = record(c, now(), seconds, threshold, pinned); });
+    std::thread t([&] {
+      if (!pin(c)) pinned = false;
+      r = record(now(), seconds, threshold);
+    });
     t.join();
     alone.push_back(std::move(r));
   }
@@ -185,7 +187,7 @@ int main(int argc, char** argv) {
       while (ready.load() < 2 || start.load() == 0.0) {}
       const double t0 = start.load();
       while (now() < t0) {}
-      both[k] = record(cpus[std::size_t(k)], t0, seconds, threshold, pinned);
+      both[k] = record(t0, seconds, threshold);
     };
     std::thread a(run, 0), b(run, 1);
     a.join();

@@ -159,16 +159,11 @@ void System::Impl::prepare_partition_work(int threads) {
   partition_work.part.assign(std::size_t(threads), 0.0);
 }
 
-// The work of the particles thread tid of `threads` owns in the partition now ending (or,
-// with no such partition, of an equal share by index), from the geometry (the touching
-// flags are reset at a rebuild).
+// The work of the particles thread tid of `threads` owns in the partition now ending
+// (ThreadPartition::last_range), from the geometry (the touching flags are reset at a
+// rebuild).
 void System::Impl::estimate_partition_work(int tid, int threads) {
-  const ThreadPartition& tp = partition;
-  const std::size_t N = particles.size();
-  const bool old = tp.threads == threads && tp.particle_begin.size() == std::size_t(threads) + 1 &&
-                   tp.particle_begin[std::size_t(threads)] == N;
-  const std::size_t b = old ? tp.particle_begin[std::size_t(tid)] : N * std::size_t(tid) / std::size_t(threads);
-  const std::size_t e = old ? tp.particle_begin[std::size_t(tid) + 1] : N * std::size_t(tid + 1) / std::size_t(threads);
+  const auto [b, e] = partition.last_range(tid, threads, particles.size());
   const std::size_t kb = std::size_t(std::lower_bound(pairs.i.begin(), pairs.i.end(), std::uint32_t(b)) - pairs.i.begin());
   const std::size_t ke = std::size_t(std::lower_bound(pairs.i.begin(), pairs.i.end(), std::uint32_t(e)) - pairs.i.begin());
   double* const work = partition_work.work.data();
@@ -1320,10 +1315,8 @@ bool System::Impl::force_pass(PassMode mode, int nth, StepLoop* loop) {
       // Read before the barrier: thread 0 may change the partition after it.
       const bool repartition = !partition.valid || partition.threads != nth || stale_partition;
       // The particles of the last force pass, if it had as many threads (their data stays on
-      // this core); any split gives the same results.
-      const bool same = partition.valid && partition.threads == nth;
-      const std::size_t b = same ? partition.particle_begin[std::size_t(tid)] : N * std::size_t(tid) / std::size_t(nth);
-      const std::size_t e = same ? partition.particle_begin[std::size_t(tid) + 1] : N * std::size_t(tid + 1) / std::size_t(nth);
+      // this core).
+      const auto [b, e] = partition.last_range(tid, nth, N);
       if (free_kick && tid > 0) {  // (the first range's ghosts: none; nobody waits for its flag)
         write_kicked_ghosts(tid);
         kicked[std::size_t(tid)].set();

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <utility>
 #include <vector>
 #include <omp.h>
 #include "pair_history.hpp"
@@ -104,6 +105,16 @@ struct ThreadPartition {
   // this project's host) equal shares leave the fast thread waiting.
   std::vector<ThreadBusy> busy;  // (work_shares.hpp)
   std::vector<double> work_of, speed;
+
+  // The particles thread tid of `nth` owned in the cut now in place, if it was made for as
+  // many threads and n particles (their lines are in that thread's cache), else an equal
+  // share by index. Any split gives the same results: a choice of speed only.
+  std::pair<std::size_t, std::size_t> last_range(int tid, int nth, std::size_t n) const {
+    const auto t = std::size_t(tid), m = std::size_t(nth);
+    if (threads == nth && particle_begin.size() == m + 1 && particle_begin[m] == n)
+      return {particle_begin[t], particle_begin[t + 1]};
+    return {n * t / m, n * (t + 1) / m};
+  }
 };
 
 // Cell grid of a neighbour build.
@@ -245,8 +256,8 @@ struct System::Impl {
   // cost and that of the pairs it is i of, into `work`, and each range's total into
   // part[tid]. In a region each thread estimates the particles it owned until now, whose
   // data is in its cache: done by one thread for all, at a two-thread rebuild or
-  // repartition, reading the other half's lines took 180-500 us of serial time (issue 12
-  // session 21, docs/BENCHMARKS.md).
+  // repartition, reading the other half's lines took 178 of the cut's 312 us of serial
+  // time with near vCPUs (issue 12 session 21, docs/BENCHMARKS.md).
   struct PartitionWork {
     std::vector<double> work, part;
   } partition_work;
