@@ -16,14 +16,11 @@
 //   powdem-host-gaps [--cpus 0,1] [--seconds 2] [--threshold-us 2] [--step-us 160] [--json]
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cstdio>
 #include <string>
 #include <thread>
 #include <utility>
 #include <vector>
-#include <pthread.h>
-#include <sched.h>
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 #include "pinned.hpp"

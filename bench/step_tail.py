@@ -10,20 +10,26 @@ import argparse
 import statistics
 
 
+def read_step_times(path):
+    """(step, seconds) per timed step of a powdem-bench --step-times file."""
+    steps = []
+    with open(path) as fh:
+        for line in fh:
+            if line.strip() and not line.startswith("#"):
+                k, s = line.split()[:2]
+                steps.append((int(k), float(s)))
+    if not steps:
+        raise SystemExit(f"{path}: no step times")
+    return steps
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("files", nargs="+")
     ap.add_argument("--over-us", type=float, default=350.0, help="a slow step is longer than this (us)")
     a = ap.parse_args()
     for f in a.files:
-        steps = []
-        with open(f) as fh:
-            for line in fh:
-                if line.strip() and not line.startswith("#"):
-                    k, s = line.split()[:2]
-                    steps.append((int(k), float(s) * 1e6))
-        if not steps:
-            raise SystemExit(f"{f}: no step times")
+        steps = [(k, s * 1e6) for k, s in read_step_times(f)]
         t = [s for _, s in steps]
         med = statistics.median(t)
         slow = [(k, s) for k, s in steps if s > a.over_us]

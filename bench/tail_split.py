@@ -6,9 +6,10 @@ median step: the step times of a one-thread run and a two-thread run (powdem-ben
   slow:    the steps longer than --slow times the median, beyond the median (neighbour
            rebuilds, repartitions, the host's stalls and slow spells),
   jitter:  the other steps' time beyond the median (positive and negative),
-then the two threads' ratio to one thread overall, at the median step, and with each part
+then the two threads' ratio to one thread overall, at the median step, and with either part
 of the two-thread tail set to what one thread's is per step (the same fraction of the
-median step): the ratio a run would reach if that part scaled as the median step does.
+median step): the ratio a run would reach if that part scaled as the median step does
+(with both, the ratio at the median step).
     python3 bench/tail_split.py ONE_THREAD_FILE TWO_THREAD_FILE [--slow 2.2]
 e.g. (docs/BENCHMARKS.md, issue 12 session 22), run one after the other:
     build/release/bench/powdem-bench --threads 1 --thread-policy fixed --steps 3000 --step-times st1.txt
@@ -17,16 +18,11 @@ e.g. (docs/BENCHMARKS.md, issue 12 session 22), run one after the other:
 import argparse
 import statistics
 
+from step_tail import read_step_times  # (bench/: the same file format)
+
 
 def read(path):
-    t = []
-    with open(path) as fh:
-        for line in fh:
-            if line.strip() and not line.startswith("#"):
-                t.append(float(line.split()[1]))
-    if not t:
-        raise SystemExit(f"{path}: no step times")
-    return t
+    return [s for _, s in read_step_times(path)]
 
 
 def split(t, slow_factor):
@@ -63,10 +59,9 @@ def main():
     scale = lambda part: one[part] / (one["steps"] * one["median"]) * base2  # one thread's share of its median time
     no_slow = rate(two, two["total"] - two["slow"] + scale("slow")) / r1
     no_jitter = rate(two, two["total"] - two["jitter"] + scale("jitter")) / r1
-    both = rate(two, base2 + scale("slow") + scale("jitter")) / r1
+    # (both parts scaled: the ratio at the median step, by construction)
     print(f"two threads / one: overall {overall:.3f}, at the median step {at_median:.3f}; with two threads' slow steps "
-          f"costing what one thread's do per median step {no_slow:.3f}, the same for the jitter {no_jitter:.3f}, both "
-          f"{both:.3f}")
+          f"costing what one thread's do per median step {no_slow:.3f}, the same for the jitter {no_jitter:.3f}")
 
 
 if __name__ == "__main__":
